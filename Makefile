@@ -1,0 +1,31 @@
+# qftedu — the course's two commands: `make lab` and `make test`.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.qftedu-installed
+ROOT_FLAG := $(if $(filter 0,$(shell id -u)),--allow-root,)
+
+.PHONY: lab test install clean
+
+$(STAMP): pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test]'
+	@mkdir -p $(VENV)/share/jupyter/lab/settings
+	@printf '%s\n' '{"@jupyterlab/apputils-extension:notification": {"fetchNews": "false", "checkForUpdates": false}}' \
+	    > $(VENV)/share/jupyter/lab/settings/overrides.json
+	@touch $(STAMP)
+
+install: $(STAMP)
+
+## make lab: set up (first time) and open the course's index in JupyterLab
+lab: install
+	$(BIN)/jupyter lab $(ROOT_FLAG) index.ipynb
+
+## make test: set up (first time), then the unit tests and every notebook, executed from a fresh kernel
+test: install
+	@MPLBACKEND=Agg $(BIN)/python -m pytest --nbval-lax --nbval-current-env tests chapters exercises; \
+	rc=$$?; if [ $$rc -eq 5 ]; then echo "pytest collected no tests: a failure" >&2; exit 1; fi; exit $$rc
+
+clean:
+	rm -rf $(VENV) .pytest_cache

@@ -1,0 +1,48 @@
+"""qftedu: Quantitative Feedback Theory for an open course.
+
+Modules: :mod:`~qftedu.systems` (validation and frequency response of rational SISO loops),
+:mod:`~qftedu.nichols` (M/N circles and contours, closed-loop peak and bandwidth),
+:mod:`~qftedu.stability` (Nyquist and Nichols-chart stability), :mod:`~qftedu.plotting`
+(the Nichols chart and Nyquist plane), :mod:`~qftedu.widgets` (the chapters' interactive
+widgets) and :mod:`~qftedu.check` (self-checks for the exercises).
+"""
+from __future__ import annotations
+
+import os
+
+from . import check, nichols, plotting, stability, systems  # noqa: F401
+
+__version__ = "0.1.0"
+
+#: True when tests ask chapters to shorten long runs (environment variable QFTEDU_FAST=1).
+FAST = os.environ.get("QFTEDU_FAST", "0") not in ("", "0", "false", "False")
+
+STYLE = {
+    "figure.figsize": (8.0, 4.8),
+    "figure.dpi": 100,
+    "axes.grid": False,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "font.size": 10,
+    "legend.fontsize": 9,
+    "legend.frameon": False,
+}
+
+
+def setup(interactive: bool = True) -> bool:
+    """Prepare a notebook: the ipympl backend (``%matplotlib widget``) and the course's style.
+
+    Call it in each chapter's first code cell. Outside IPython (plain scripts, pytest) only the
+    style is applied. Returns :data:`FAST`.
+    """
+    import matplotlib as mpl
+
+    mpl.rcParams.update(STYLE)
+    try:
+        from IPython import get_ipython
+    except ImportError:  # pragma: no cover - IPython is a dependency
+        return FAST
+    ip = get_ipython()
+    if interactive and ip is not None and getattr(ip, "kernel", None) is not None:
+        ip.run_line_magic("matplotlib", "widget")
+    return FAST

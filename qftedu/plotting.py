@@ -1,0 +1,166 @@
+"""Drawing helpers: the Nichols chart with its M/N grid, loops on it, and the Nyquist plane.
+
+Every function draws on a matplotlib ``Axes`` it is given (or creates one) and returns the artists
+it made, so widgets can update them in place with ``set_data`` instead of redrawing.
+Phases are in degrees, magnitudes in dB, frequencies in rad/s.
+"""
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from . import nichols
+from .systems import as_siso, default_frequencies, frequency_response
+
+__all__ = [
+    "GRID_M_DB", "GRID_N_DEG", "nichols_chart", "NicholsLine", "plot_loop", "nyquist_plane",
+    "nyquist_data", "compress",
+]
+
+#: Closed-loop magnitudes (dB) of the chart's M-contours.
+GRID_M_DB = (12, 6, 3, 1, 0.5, 0.25, 0, -1, -3, -6, -12, -20, -40)
+#: Closed-loop phases (degrees) of the chart's N-contours (their mirror images are drawn too).
+GRID_N_DEG = (-1, -5, -10, -20, -30, -45, -60, -90, -120, -150)
+
+GRID_STYLE = dict(color="0.75", lw=0.6, zorder=0)
+CRITICAL_STYLE = dict(marker="+", color="crimson", ms=12, mew=2, ls="none", zorder=5)
+
+
+def _periods(phase_range):
+    """Shifts k·360° that carry the base window −360°…0° over all of ``phase_range``."""
+    lo, hi = phase_range
+    return [360.0 * k for k in range(int(np.floor(lo / 360.0)) + 1, int(np.ceil(hi / 360.0)) + 1)]
+
+
+def nichols_chart(ax=None, phase_range=(-360.0, 0.0), mag_range_db=(-30.0, 40.0),
+                  m_db=GRID_M_DB, n_deg=GRID_N_DEG, labels=True):
+    """Set up ``ax`` as a Nichols chart: M- and N-contours, critical points, axis labels.
+
+    ``phase_range`` (degrees) may span several 360° periods; the grid and the critical points
+    (−180° + k·360°, 0 dB) repeat every 360°. ``m_db`` lists the closed-loop magnitudes (dB) of
+    the M-contours, ``n_deg`` the closed-loop phases (degrees) of the N-contours. Returns ``ax``.
+    """
+    if ax is None:
+        ax = plt.figure().add_subplot()
+    lo, hi = phase_range
+    # one artist per family (NaN-separated), so a redraw of the chart costs two lines, not sixty
+    mp, mm, np_, nm = [], [], [], []
+    for shift in _periods(phase_range):
+        for mdb in m_db:
+            p, m = nichols.m_contour(10 ** (mdb / 20.0))
+            mp += [p + shift, [np.nan]]
+            mm += [m, [np.nan]]
+            if labels and lo <= -180 + shift <= hi:
+                j = np.nanargmax(p) if mdb > 0 else np.nanargmin(np.abs(p + 180 - 60))
+                if np.isfinite(m[j]) and mag_range_db[0] < m[j] < mag_range_db[1]:
+                    ax.annotate(f"{mdb:g} dB", (p[j] + shift, m[j]), fontsize=7, color="0.5",
+                                annotation_clip=True)
+        for n in n_deg:
+            for nn in (n, -360.0 - n):
+                p, m = nichols.n_contour(nn)
+                np_ += [p + shift, [np.nan]]
+                nm += [m, [np.nan]]
+        crit = -180.0 + shift
+        if lo <= crit <= hi:
+            ax.plot([crit], [0.0], **CRITICAL_STYLE)
+    if mp:
+        ax.plot(np.concatenate(mp), np.concatenate(mm), **GRID_STYLE)
+    if np_:
+        ax.plot(np.concatenate(np_), np.concatenate(nm), ls=":", **GRID_STYLE)
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(*mag_range_db)
+    span = hi - lo
+    step = 45 if span <= 400 else 90
+    ax.set_xticks(np.arange(np.ceil(lo / step) * step, hi + 1e-9, step))
+    ax.set_xlabel("open-loop phase (deg)")
+    ax.set_ylabel("open-loop magnitude (dB)")
+    return ax
+
+
+class NicholsLine:
+    """A curve on a Nichols chart drawn once per 360° period (copies at k·360°, k = −2…2).
+
+    ``set_data(phase_deg, mag_db)`` moves every copy, so a widget can update it in place.
+    """
+
+    def __init__(self, ax, phase_deg, mag_db, shifts=(-720, -360, 0, 360, 720), **style):
+        self.shifts = shifts
+        self.lines = []
+        for i, sh in enumerate(shifts):
+            kw = dict(style)
+            if i and "label" in kw:
+                kw["label"] = "_nolegend_"
+            self.lines += ax.plot(np.asarray(phase_deg) + sh, mag_db, **kw)
+
+    def set_data(self, phase_deg, mag_db):
+        phase_deg = np.asarray(phase_deg, dtype=float)
+        for sh, line in zip(self.shifts, self.lines):
+            line.set_data(phase_deg + sh, mag_db)
+
+    def set_visible(self, visible: bool):
+        for line in self.lines:
+            line.set_visible(visible)
+
+
+def plot_loop(ax, L, w=None, markers=(), color="C0", label="L(jω)", **style):
+    """Draw the open loop ``L`` on a Nichols chart, with dots and labels at ``markers`` (rad/s).
+
+    Returns ``(curve, dots)``, both :class:`NicholsLine` objects that can be updated in place.
+    """
+    w = default_frequencies(L) if w is None else np.asarray(w, dtype=float)
+    phase, mag = nichols.nichols_coordinates(L, w)
+    curve = NicholsLine(ax, phase, mag, color=color, label=label, lw=2, **style)
+    dots = None
+    if len(markers):
+        mp, mm = nichols.nichols_coordinates(L, np.asarray(markers, dtype=float))
+        dots = NicholsLine(ax, mp, mm, color=color, marker="o", ls="none", ms=5)
+        for wk, p, m in zip(markers, mp, mm):
+            ax.annotate(f"{wk:g}", (p, m), textcoords="offset points", xytext=(4, 4),
+                        fontsize=8, color=color)
+    return curve, dots
+
+
+def compress(z, radius=None):
+    """Map Nyquist-plane points so that |z| beyond ``radius`` is drawn on a log scale.
+
+    Points with |z| ≤ radius are unchanged; beyond it the distance becomes
+    radius·(1 + ln(|z|/radius)), keeping the direction. ``radius=None`` returns z unchanged.
+    """
+    z = np.asarray(z, dtype=complex)
+    if radius is None:
+        return z
+    r = np.abs(z)
+    scale = np.where(r > radius, radius * (1.0 + np.log(np.maximum(r, radius) / radius)) / np.maximum(r, 1e-300), 1.0)
+    return z * scale
+
+
+def nyquist_data(L, w=None, radius=None):
+    """Nyquist curve of L for ω ≥ 0 (and its mirror for ω ≤ 0), optionally :func:`compress`-ed.
+
+    Returns ``(positive, negative)`` complex arrays. Frequencies on imaginary-axis poles are
+    skipped.
+    """
+    r = as_siso(L)
+    w = default_frequencies(r) if w is None else np.asarray(w, dtype=float)
+    d = np.polyval(r.den, 1j * w)
+    w = w[np.abs(d) > 0]
+    z = frequency_response(r, w)
+    return compress(z, radius), compress(np.conj(z), radius)
+
+
+def nyquist_plane(ax=None, lim=2.5, unit_circle=True):
+    """Set up ``ax`` as a Nyquist plane centred near −1: equal aspect, axes, the critical point."""
+    if ax is None:
+        ax = plt.figure().add_subplot()
+    ax.axhline(0, color="0.6", lw=0.8, zorder=0)
+    ax.axvline(0, color="0.6", lw=0.8, zorder=0)
+    if unit_circle:
+        t = np.linspace(0, 2 * np.pi, 361)
+        ax.plot(np.cos(t), np.sin(t), color="0.8", lw=0.6, zorder=0)
+    ax.plot([-1.0], [0.0], **CRITICAL_STYLE)
+    ax.set_xlim(-lim - 0.5, lim - 0.5)
+    ax.set_ylim(-lim, lim)
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("Re L(jω)")
+    ax.set_ylabel("Im L(jω)")
+    return ax

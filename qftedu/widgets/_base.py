@@ -1,0 +1,58 @@
+"""Common frame of the course's kernel widgets: controls + one matplotlib figure + a readout.
+
+A widget holds its state as attributes, builds its figure once and changes it in ``update()``
+through ``set_data``/``set_offsets`` and ``canvas.draw_idle()``. With the ipympl backend the
+figure's canvas is itself a widget and is placed in :attr:`Widget.ui`; with any other backend
+(plain pytest) the figure still exists and is updated, it is just not shown.
+"""
+from __future__ import annotations
+
+import ipywidgets as widgets
+import matplotlib.pyplot as plt
+
+
+class Widget:
+    """Base class: subclasses build ``self.controls`` and the axes, then call ``self._finish()``."""
+
+    title = ""
+
+    def _figure(self, ncols: int, figsize, **kw):
+        with plt.ioff():
+            fig, axes = plt.subplots(1, ncols, figsize=figsize, **kw)
+        canvas = fig.canvas
+        if isinstance(canvas, widgets.DOMWidget):
+            canvas.header_visible = False
+            canvas.toolbar_position = "left"
+            canvas.resizable = False
+        self.fig = fig
+        return fig, axes
+
+    def _finish(self, controls):
+        self.controls = controls
+        self.readout = widgets.HTML()
+        parts = [widgets.HTML(f"<b>{self.title}</b>")] if self.title else []
+        parts += [widgets.HBox(controls, layout=widgets.Layout(flex_flow="row wrap"))]
+        if isinstance(self.fig.canvas, widgets.DOMWidget):
+            parts.append(self.fig.canvas)
+        parts.append(self.readout)
+        self.ui = widgets.VBox(parts)
+        for c in controls:
+            if hasattr(c, "value"):
+                c.observe(lambda change: self.update(), names="value")
+        self.fig.tight_layout()
+        self.update()
+
+    def show(self):
+        """Display the widget in the notebook."""
+        from IPython.display import display
+
+        display(self.ui)
+
+    def _ipython_display_(self):
+        self.show()
+
+    def update(self):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _redraw(self):
+        self.fig.canvas.draw_idle()

@@ -1,0 +1,41 @@
+import matplotlib.pyplot as plt
+import numpy as np
+
+from qftedu import nichols, plotting
+
+
+def test_nichols_chart_draws_grid_and_critical_points():
+    ax = plotting.nichols_chart(phase_range=(-540, 0))
+    # critical points at −180° and −540°
+    crit = [l for l in ax.lines if l.get_marker() == "+"]
+    assert sorted(l.get_xdata()[0] for l in crit) == [-540, -180]
+    assert ax.get_xlim() == (-540, 0)
+    plt.close(ax.figure)
+
+
+def test_nichols_line_repeats_every_360():
+    fig, ax = plt.subplots()
+    line = plotting.NicholsLine(ax, [-200, -100], [1, 2])
+    xs = sorted(l.get_xdata()[0] for l in line.lines)
+    assert np.allclose(np.diff(xs), 360)
+    line.set_data([-10, -20], [0, 0])
+    assert any(np.allclose(l.get_xdata(), [-10, -20]) for l in line.lines)
+    plt.close(fig)
+
+
+def test_plot_loop_uses_exact_coordinates(s):
+    fig, ax = plt.subplots()
+    L = 10 / (s * (s + 1))
+    curve, dots = plotting.plot_loop(ax, L, w=[0.1, 1, 10], markers=[1.0])
+    p, m = nichols.nichols_coordinates(L, [0.1, 1, 10])
+    np.testing.assert_allclose(curve.lines[2].get_xdata(), p)
+    np.testing.assert_allclose(dots.lines[2].get_ydata(), [20 * np.log10(10 / np.sqrt(2))])
+    plt.close(fig)
+
+
+def test_compress_keeps_direction_and_inner_points():
+    z = np.array([0.5 + 0.5j, -3.0, 100j])
+    c = plotting.compress(z, radius=2.0)
+    assert c[0] == z[0]
+    np.testing.assert_allclose(np.angle(c), np.angle(z))
+    np.testing.assert_allclose(np.abs(c[1:]), 2 * (1 + np.log(np.abs(z[1:]) / 2)))

@@ -1,0 +1,150 @@
+"""Nyquist and Nichols-chart stability against the closed-loop roots (the independent truth)."""
+import control
+import numpy as np
+import pytest
+
+from qftedu import stability
+from conftest import closed_loop_rhp
+
+
+def routh_limit(den_coeffs, kmax=1e6):
+    """Largest gain k keeping roots of den + k stable, found by bisection on the roots."""
+    stable = lambda k: np.all(np.roots(np.polyadd(den_coeffs, [k])).real < 0)  # noqa: E731
+    lo, hi = 1e-9, kmax
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
+
+
+def test_manual_examples(s):
+    # toolbox manual, chapter 4: k/((s+1)(s+5)(s+10)) "stable below 1000"; Routh gives 990 exactly
+    P1 = 1 / ((s + 1) * (s + 5) * (s + 10))
+    assert routh_limit(np.poly([-1, -5, -10])) == pytest.approx(990, rel=1e-9)
+    for k in (1, 100, 500, 989, 991, 1000, 3000):
+        assert stability.is_stable(k * P1) == (k < 990), k
+    c = stability.nichols_crossings(3000 * P1)
+    assert float(c) == -1 and c.closed_loop_rhp_poles == 2 and len(c.crossings) == 1
+    # k/(s(s+1)(s+10)) "stable below 100"; Routh gives 110
+    P2 = 1 / (s * (s + 1) * (s + 10))
+    for k in (1, 50, 100, 109, 111, 500):
+        assert stability.is_stable(k * P2) == (k < 110), k
+
+
+def test_critical_point_is_an_error(s):
+    P1 = 1 / ((s + 1) * (s + 5) * (s + 10))
+    with pytest.raises(ValueError, match="critical point"):
+        stability.is_stable(990 * P1)
+    with pytest.raises(ValueError, match="critical point"):
+        stability.nichols_crossings(-1 / (s + 1) * 1.0)  # L(0) = -1
+    with pytest.raises(ValueError, match="critical point"):
+        stability.encirclements(990 * P1)
+    with pytest.raises(ValueError, match="improper"):
+        stability.is_stable(-(s + 2) / (s + 1))  # L(∞) = −1
+    with pytest.raises(ValueError, match="improper"):
+        stability.is_stable(s ** 2 / (s + 1))
+
+
+def test_cancellation_on_axis_is_an_error(s):
+    with pytest.raises(ValueError, match="cancels"):
+        stability.is_stable(s / (s * (s + 1)))
+    with pytest.raises(ValueError, match="cancels"):
+        stability.is_stable((s ** 2 + 4) / ((s ** 2 + 4) * (s + 1) ** 2))
+
+
+@pytest.mark.parametrize("make, P, N, Z", [
+    (lambda s: 2 * (s + 2) / ((s - 1) * (s + 5)), 1, 0, 1),      # unstable pole, too little gain
+    (lambda s: 5 * (s + 2) / ((s - 1) * (s + 5)), 1, 0.5, 0),    # starts on −180° above 0 dB
+    (lambda s: -3 / (s + 1), 0, -0.5, 1),                        # negative gain
+    (lambda s: -0.5 / (s + 1), 0, 0, 0),
+    (lambda s: 0.5 * (1 - s) / (s * (s + 2)), 0, 0, 0),          # non-minimum phase
+    (lambda s: 3 * (1 - s) / (s * (s + 2)), 0, -1, 2),
+    (lambda s: 100 * (s + 1) ** 2 / (s ** 2 * (s + 10) * (s + 20)), 0, 0, 0),   # type 2
+    (lambda s: 5 * (s + 0.5) ** 3 / (s ** 3 * (s + 10) ** 2), 0, -1, 2),        # type 3, low gain
+    (lambda s: 50 * (s + 0.5) ** 3 / (s ** 3 * (s + 10) ** 2), 0, 0, 0),        # type 3, enough gain
+    (lambda s: 10 / ((s ** 2 + 4) * (s + 1)), 0, -1, 2),        # imaginary-axis poles
+    (lambda s: -2 * (s + 1) / (s + 3), 0, -0.5, 1),              # ends on the critical line
+])
+def test_cases(s, make, P, N, Z):
+    L = make(s)
+    c = stability.nichols_crossings(L)
+    assert (c.open_loop_rhp_poles, float(c), c.closed_loop_rhp_poles) == (P, N, Z)
+    assert closed_loop_rhp(L)[0] == Z
+    assert stability.encirclements(L) == P - Z
+
+
+def random_loop(rng):
+    nu = int(rng.integers(0, 4))
+    poles = []
+    for _ in range(int(rng.integers(1, 5))):
+        if rng.random() < 0.3:
+            wn, z = 10 ** rng.uniform(-1, 1.5), rng.uniform(-0.8, 0.9)
+            poles += [complex(-z * wn, wn * np.sqrt(1 - z * z)), complex(-z * wn, -wn * np.sqrt(1 - z * z))]
+        else:
+            poles.append(rng.choice([-1, 1], p=[0.7, 0.3]) * 10 ** rng.uniform(-1, 1.5))
+    if rng.random() < 0.1:
+        w0 = 10 ** rng.uniform(-0.5, 1)
+        poles += [1j * w0, -1j * w0]
+    zeros = [rng.choice([-1, 1], p=[0.7, 0.3]) * 10 ** rng.uniform(-1, 1.5)
+             for _ in range(int(rng.integers(0, len(poles) + nu + 1)))]
+    k = rng.choice([-1, 1]) * 10 ** rng.uniform(-2, 3)
+    den = np.real(np.poly(poles + [0] * nu))
+    num = k * np.real(np.poly(zeros)) if zeros else np.array([k])
+    return control.tf(num, den), nu
+
+
+def test_random_loops_against_closed_loop_roots():
+    """Hundreds of loops with integrators (type 0–3), RHP poles, NMP zeros, imaginary-axis poles,
+    negative gains and biproper loops: Nichols rule, Nyquist winding and roots all agree."""
+    rng = np.random.default_rng(2008)
+    checked, types, unstable_ol, unstable_cl, halves = 0, set(), 0, 0, 0
+    while checked < 600:
+        L, nu = random_loop(rng)
+        Z, margin = closed_loop_rhp(L)
+        if margin < 1e-6:  # closed-loop pole on the axis: ambiguous truth
+            continue
+        c = stability.nichols_crossings(L)
+        assert c.closed_loop_rhp_poles == Z, L
+        assert stability.encirclements(L) == c.open_loop_rhp_poles - Z, L
+        assert stability.is_stable(L) == (Z == 0)
+        checked += 1
+        types.add(nu)
+        unstable_ol += c.open_loop_rhp_poles > 0
+        unstable_cl += Z > 0
+        halves += float(c) % 1 != 0
+    assert types == {0, 1, 2, 3} and unstable_ol > 100 and unstable_cl > 100 and halves > 50
+
+
+def test_gain_margins_against_roots(s):
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        L, _ = random_loop(rng)
+        try:
+            if not stability.is_stable(L):
+                continue
+        except ValueError:
+            continue
+        up, down = stability.gain_margins_db(L)
+        for db, sign in ((up, 1), (down, -1)):
+            if np.isfinite(db):
+                inside = L * 10 ** (sign * db * (1 - 1e-4) / 20)
+                beyond = L * 10 ** (sign * db * (1 + 1e-4) / 20)
+                assert closed_loop_rhp(inside)[0] == 0
+                assert closed_loop_rhp(beyond)[0] > 0
+    up, down = stability.gain_margins_db(500 / ((s + 1) * (s + 5) * (s + 10)))
+    assert up == pytest.approx(20 * np.log10(990 / 500), abs=1e-9) and down == np.inf
+
+
+def test_crossings_report_frequency_and_line(s):
+    L = 3000 / ((s + 1) * (s + 5) * (s + 10))
+    (c,) = stability.nichols_crossings(L).crossings
+    assert c.omega == pytest.approx(np.sqrt(65), rel=1e-9)  # Im L(jω) = 0 at ω² = 65
+    assert c.phase_deg == -180 and c.direction == -1 and c.where == "curve"
+    assert c.mag_db == pytest.approx(20 * np.log10(3000 / 990), abs=1e-9)
+
+
+def test_integrator_arcs(s):
+    assert stability.infinite_gain_arcs(1 / s ** 2) == [(0.0, 0.0, -180.0)]
+    assert stability.infinite_gain_arcs(-1 / s) == [(0.0, -180.0, -270.0)]
+    arcs = stability.infinite_gain_arcs(1 / ((s ** 2 + 4) * (s + 1)))
+    assert len(arcs) == 1 and arcs[0][0] == pytest.approx(2.0) and arcs[0][1] - arcs[0][2] == pytest.approx(180)

@@ -1,0 +1,57 @@
+"""Widget callback logic, driven by setting control values in plain pytest (no browser)."""
+import numpy as np
+import pytest
+
+from qftedu import nichols, stability
+from qftedu.systems import closed_loop_poles
+from qftedu.widgets import PRESETS, NicholsExplorer, StabilityExplorer
+
+
+def test_nichols_explorer_follows_its_sliders():
+    w = NicholsExplorer()
+    w.M_db.value = 6.0
+    M = 10 ** (6 / 20)
+    c, r = nichols.m_circle(M)
+    x, y = w.m_circle_line.get_data()
+    np.testing.assert_allclose(np.hypot(x - c.real, y), r)
+    p, m = w.m_contour.lines[2].get_data()  # the unshifted copy
+    np.testing.assert_allclose(p, nichols.m_contour(M)[0])
+    w.N_deg.value = -60
+    x, y = w.n_circle_line.get_data()
+    cn, rn = nichols.n_circle(-60)
+    np.testing.assert_allclose(np.hypot(x - cn.real, y - cn.imag), rn)
+    # gain: the loop moves up by 20·log10(k) and the peak readout is what the package computes
+    w.gain.value = 2.0
+    Mp, wp = nichols.closed_loop_peak(w.loop)
+    assert w.Mp == pytest.approx(Mp) and w.wp == pytest.approx(wp)
+    assert f"Mp = {Mp:.3f}" in w.readout.value
+    _, mag = w.loop_line.lines[2].get_data()
+    np.testing.assert_allclose(mag, w.base_mag + 20 * np.log10(2.0))
+    w.M_db.value = 0.0
+    assert "Re L = −1/2" in w.readout.value
+    w.gain.value = 8.0  # beyond the stability limit k = 6
+    assert w.Mp is None and "unstable" in w.readout.value
+
+
+@pytest.mark.parametrize("name", list(PRESETS))
+def test_stability_explorer_verdict_matches_roots(name):
+    w = StabilityExplorer(preset=name)
+    for k in (0.05, 1.0, 30.0, 700.0, 5000.0):
+        w.gain.value = k
+        Z = int(np.sum(closed_loop_poles(w.loop).real > 0))
+        assert w.Z_roots == Z
+        if w.count is not None:
+            assert w.count.closed_loop_rhp_poles == Z
+            assert ("✔ agrees" in w.readout.value)
+            plus = w.plus.get_offsets()
+            assert len(plus) == sum(c.direction > 0 for c in w.count.crossings)
+
+
+def test_stability_explorer_preset_switch_sets_default_gain():
+    w = StabilityExplorer()
+    name = "type 1: k/(s(s+1)(s+10))"
+    w.preset.value = name
+    assert w.gain.value == pytest.approx(PRESETS[name][1])
+    assert stability.is_stable(w.loop) and "stable" in w.readout.value
+    w.gain.value = 200.0
+    assert "unstable" in w.readout.value and w.Z_roots == 2
