@@ -33,7 +33,8 @@ def setup(interactive: bool = True) -> bool:
     """Prepare a notebook: the ipympl backend (``%matplotlib widget``) and the course's style.
 
     Call it in each chapter's first code cell. Outside IPython (plain scripts, pytest) only the
-    style is applied. Returns :data:`FAST`.
+    style is applied. The environment variable ``QFTEDU_BACKEND`` overrides the backend (for
+    example ``inline`` to render a static page with embedded figures). Returns :data:`FAST`.
     """
     import matplotlib as mpl
 
@@ -44,5 +45,5 @@ def setup(interactive: bool = True) -> bool:
         return FAST
     ip = get_ipython()
     if interactive and ip is not None and getattr(ip, "kernel", None) is not None:
-        ip.run_line_magic("matplotlib", "widget")
+        ip.run_line_magic("matplotlib", os.environ.get("QFTEDU_BACKEND", "widget"))
     return FAST

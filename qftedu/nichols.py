@@ -172,15 +172,18 @@ def m_contour(M, n: int = 721):
     return _into_window(*_nichols_of(T / (1.0 - T)))
 
 
-def n_contour(N_deg, n: int = 600):
+def n_contour(N_deg, n: int = 1201):
     """The closed-loop phase contour arg(L/(1+L)) = N on the Nichols chart, over −360°…0°.
 
     ``N_deg`` is in degrees (taken modulo 360°). The contour is L = T/(1−T) for T = m·e^{jN} with
-    the closed-loop magnitude m swept log-spaced from 1e-6 to 1e6: it leaves phase N at very low
-    gain (−120 dB) and ends at the critical point (−180°, 0 dB). Returns ``(phase_deg, mag_db)``.
+    the closed-loop magnitude m swept from 1e-6 to 1e6 (log-spaced, densest near m = 1, where the
+    contour moves fastest): it leaves phase N at very low gain (−120 dB) and ends at the critical
+    point (−180°, 0 dB). Returns ``(phase_deg, mag_db)``.
     """
     N = np.radians(_check_N(N_deg))
-    T = np.geomspace(1e-6, 1e6, n) * np.exp(1j * N)
+    # log-magnitude u = ln m from −ln 1e6 to ln 1e6, densest at m = 1, where L = T/(1−T) moves fastest
+    u = np.log(1e6) * np.sinh(12.0 * np.linspace(-1.0, 1.0, n)) / np.sinh(12.0)
+    T = np.exp(u) * np.exp(1j * N)
     return _into_window(*_nichols_of(T / (1.0 - T)))
 
 

@@ -115,7 +115,7 @@ def plot_loop(ax, L, w=None, markers=(), color="C0", label="L(jω)", **style):
         mp, mm = nichols.nichols_coordinates(L, np.asarray(markers, dtype=float))
         dots = NicholsLine(ax, mp, mm, color=color, marker="o", ls="none", ms=5)
         for wk, p, m in zip(markers, mp, mm):
-            ax.annotate(f"{wk:g}", (p, m), textcoords="offset points", xytext=(4, 4),
+            ax.annotate(f"{wk:.3g}", (p, m), textcoords="offset points", xytext=(4, 4),
                         fontsize=8, color=color)
     return curve, dots
 
@@ -163,4 +163,54 @@ def nyquist_plane(ax=None, lim=2.5, unit_circle=True):
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("Re L(jω)")
     ax.set_ylabel("Im L(jω)")
+    return ax
+
+
+def two_dof_diagram(ax=None):
+    """Draw the two-degree-of-freedom QFT loop: prefilter F, controller K, uncertain plant G(p, s),
+    with the reference r, output y, and disturbances at the plant input (d_i) and output (d_o)."""
+    from matplotlib.patches import Circle, FancyBboxPatch
+
+    if ax is None:
+        ax = plt.figure(figsize=(8, 2.6)).add_subplot()
+    ax.set_xlim(0, 10.6)
+    ax.set_ylim(-1.2, 1.6)
+    ax.axis("off")
+    arrow = dict(arrowstyle="-|>", color="k", lw=1.2, shrinkA=0, shrinkB=0)
+
+    def box(x, label):
+        ax.add_patch(FancyBboxPatch((x - 0.55, -0.35), 1.1, 0.7, boxstyle="round,pad=0.05", fc="#eef4fb", ec="k"))
+        ax.text(x, 0, label, ha="center", va="center", fontsize=12)
+
+    def junction(x, signs):
+        ax.add_patch(Circle((x, 0), 0.16, fc="w", ec="k"))
+        for txt, dx, dy in signs:
+            ax.text(x + dx, dy, txt, fontsize=9)
+
+    def link(x0, y0, x1, y1):
+        ax.annotate("", (x1, y1), (x0, y0), arrowprops=arrow)
+
+    ax.text(0.05, 0.12, "r", fontsize=12)
+    link(0.0, 0, 0.95, 0)
+    box(1.5, "F(s)")
+    link(2.05, 0, 2.84, 0)
+    junction(3.0, [("+", -0.35, 0.12), ("−", 0.05, -0.5)])
+    link(3.16, 0, 3.95, 0)
+    box(4.5, "K(s)")
+    link(5.05, 0, 5.64, 0)
+    junction(5.8, [("+", -0.35, 0.12), ("+", 0.05, 0.25)])
+    ax.text(5.72, 1.25, "$d_i$", fontsize=11)
+    link(5.8, 1.2, 5.8, 0.16)
+    link(5.96, 0, 6.55, 0)
+    box(7.3, "G(p, s)")
+    ax.patches[-1].set_width(1.5)
+    ax.patches[-1].set_x(6.55)
+    link(8.05, 0, 8.64, 0)
+    junction(8.8, [("+", -0.35, 0.12), ("+", 0.05, 0.25)])
+    ax.text(8.72, 1.25, "$d_o$", fontsize=11)
+    link(8.8, 1.2, 8.8, 0.16)
+    link(8.96, 0, 10.3, 0)
+    ax.text(10.3, 0.12, "y", fontsize=12)
+    ax.plot([9.6, 9.6, 3.0], [0, -0.9, -0.9], color="k", lw=1.2)
+    link(3.0, -0.9, 3.0, -0.16)
     return ax

@@ -14,6 +14,7 @@ import numpy as np
 
 __all__ = [
     "Rational", "as_siso", "frequency_response", "phase_deg", "default_frequencies", "closed_loop_poles",
+    "minimum_phase_factor",
 ]
 
 #: Roots with |Re| below this (relative to max(1, |root|)) are taken to lie on the imaginary axis.
@@ -191,3 +192,29 @@ def closed_loop_poles(L) -> np.ndarray:
     """
     r = as_siso(L)
     return np.roots(np.polyadd(r.num, r.den))
+
+
+def minimum_phase_factor(L):
+    """Split ``L = Lm · A``: Lm stable and minimum-phase with the same gain, A all-pass.
+
+    Every right-half-plane zero z and pole p of L is mirrored into the left half-plane in Lm
+    (z → −z̄, p → −p̄); A collects the factors (z − s)/(z̄ + s) (value 1 at s = 0) and
+    (s + p̄)/(s − p) (value −1 at s = 0 for a real p), each of magnitude 1 at every s = jω.
+    So |Lm(jω)| = |L(jω)| while arg L = arg Lm + arg A: the phase of an unstable or
+    non-minimum-phase loop is that of a minimum-phase one, shifted by arg A(jω).
+    Returns ``(Lm, A)`` as ``control.TransferFunction``.
+    """
+    r = as_siso(L)
+    if r.is_zero:
+        raise ValueError(f"{r.name} is identically zero")
+    zeros = np.roots(r.num)
+    poles = np.roots(r.den)
+    rz, rp = zeros[zeros.real > 0], poles[poles.real > 0]
+    mz = np.concatenate([zeros[zeros.real <= 0], -np.conj(rz)])
+    mp = np.concatenate([poles[poles.real <= 0], -np.conj(rp)])
+    # (s − z) = −(z − s): each right-half-plane zero moves a factor −1 from A into Lm
+    gain = r.num[0] * (-1) ** len(rz)
+    Lm = control.tf(gain * np.real(np.poly(mz)), np.real(np.poly(mp)))
+    A = control.tf((-1) ** len(rz) * np.real(np.poly(np.concatenate([rz, -np.conj(rp)]))),
+                   np.real(np.poly(np.concatenate([-np.conj(rz), rp]))))
+    return Lm, A

@@ -56,3 +56,14 @@ def test_closed_loop_poles_match_feedback(s):
     L = 20 * (s + 3) / (s * (s - 1) * (s + 8))
     ref = control.poles(control.feedback(L, 1))
     np.testing.assert_allclose(np.sort_complex(systems.closed_loop_poles(L)), np.sort_complex(ref), rtol=1e-9)
+
+
+def test_minimum_phase_factor(s):
+    L = 4 * (1 - s) * (s ** 2 - 2 * s + 5) / ((s - 3) * (s + 1) * (s ** 2 + s + 2))
+    Lm, A = systems.minimum_phase_factor(L)
+    w = np.geomspace(1e-2, 1e2, 300)
+    np.testing.assert_allclose(np.abs(systems.frequency_response(A, w)), 1.0, rtol=1e-12)
+    np.testing.assert_allclose(np.abs(systems.frequency_response(Lm, w)),
+                               np.abs(systems.frequency_response(L, w)), rtol=1e-10)
+    np.testing.assert_allclose(systems.frequency_response(Lm * A, w), systems.frequency_response(L, w), rtol=1e-10)
+    assert np.all(control.poles(Lm).real < 0) and np.all(control.zeros(Lm).real < 0)

@@ -1,0 +1,57 @@
+"""Self-checks for exercises/03-stability.ipynb. Expected values come from the package."""
+import control
+import numpy as np
+
+from .. import stability
+from . import all_of, degrees, db, integer, relative
+
+_s = control.tf("s")
+UNSTABLE = 4 * (_s + 2) / ((_s - 1) * (_s + 5))          # Q1
+TYPE0 = 1 / ((_s + 2) * (_s + 4) * (_s + 6))              # Q2, times k
+TYPE1 = 10 / (_s * (_s + 2) * (_s + 5))                    # Q3
+NMP = (2 - _s) / (_s * (_s + 3))                           # Q4, times k
+TYPE3 = (_s + 1) ** 3 / (_s ** 3 * (_s + 20) ** 2)         # Q6, times k
+
+
+def count(P, N, Z):
+    """Q1: P, N and Z for L = 4(s+2)/((s−1)(s+5))."""
+    c = stability.nichols_crossings(UNSTABLE)
+    return all_of(integer(P, c.open_loop_rhp_poles, "P", "count the open-loop poles with Re > 0."),
+                  integer(N, float(c), "N", "where does the curve start, and which way does it leave?"),
+                  integer(Z, c.closed_loop_rhp_poles, "Z", "Z = P − 2N."))
+
+
+def _limit_up(L):
+    return 10 ** (stability.gain_margins_db(L)[0] / 20)
+
+
+def gain_limit(k_max):
+    """Q2: the largest k for which k/((s+2)(s+4)(s+6)) is closed-loop stable."""
+    return relative(k_max, _limit_up(TYPE0), "k_max", 0.005,
+                    "find where the phase crosses −180° and read the gain there.")
+
+
+def gain_margin(gm_db):
+    """Q3: the gain margin in dB of 10/(s(s+2)(s+5))."""
+    return db(gm_db, stability.gain_margins_db(TYPE1)[0], "gain margin", 0.05,
+              "the gain margin is minus the loop gain (dB) where the phase is −180°.")
+
+
+def nmp_limit(k_max):
+    """Q4: the largest k for which k(2−s)/(s(s+3)) is closed-loop stable."""
+    return relative(k_max, _limit_up(NMP), "k_max", 0.005,
+                    "the right-half-plane zero adds phase lag: where does the loop reach −180°?")
+
+
+def allpass_phase(phase_deg):
+    """Q5: arg of (2−s)/(2+s) at ω = 2 rad/s, in degrees."""
+    A = (2 - _s) / (2 + _s)
+    return degrees(phase_deg, float(np.degrees(np.angle(A(2j)))), "phase", 0.1,
+                   "each factor contributes ±atan(ω/2).", modulo_360=True)
+
+
+def minimum_gain(k_min):
+    """Q6: the smallest k for which k(s+1)³/(s³(s+20)²) is closed-loop stable."""
+    down = stability.gain_margins_db(60 * TYPE3)[1]
+    return relative(k_min, 60 * 10 ** (-down / 20), "k_min", 0.01,
+                    "the type-3 loop starts on the arc at −270°: it needs a positive crossing above 0 dB.")
