@@ -204,7 +204,13 @@ def _closed_loop(L, what: str):
             f"the closed loop L/(1+L) is unstable ({Z} right-half-plane pole{'s' * (Z > 1)}): "
             f"its frequency response has no {what} to read"
         )
-    return r, (lambda w: np.abs(frequency_response(r, w) / (1.0 + frequency_response(r, w))))
+    cl = np.polyadd(r.num, r.den)  # T = N/(N + D): finite also at imaginary-axis poles of L
+
+    def Tmag(w):
+        jw = 1j * np.asarray(w, dtype=float)
+        return np.abs(np.polyval(r.num, jw) / np.polyval(cl, jw))
+
+    return r, Tmag
 
 
 def _T_at_zero(r) -> float:

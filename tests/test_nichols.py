@@ -140,3 +140,13 @@ def test_bandwidth(s):
     assert bw == pytest.approx(exact, rel=1e-8)
     with pytest.raises(ValueError, match="positive"):
         nichols.bandwidth(1 / s, drop_db=-3)
+
+
+def test_peak_and_bandwidth_with_imaginary_axis_poles(s):
+    L = 2 * (s + 1) / (s ** 2 + 4)  # T = 2(s+1)/(s² + 2s + 6), stable
+    Mp, wp = nichols.closed_loop_peak(L)
+    w = np.linspace(0.0, 10, 400001)
+    T = np.abs(2 * (1j * w + 1) / ((1j * w) ** 2 + 2j * w + 6))
+    assert Mp == pytest.approx(T.max(), rel=1e-8) and wp == pytest.approx(w[T.argmax()], abs=1e-3)
+    bw = nichols.bandwidth(L)
+    assert 20 * np.log10(np.interp(bw, w, T) / T[0]) == pytest.approx(-3, abs=1e-3)

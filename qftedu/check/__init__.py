@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Result", "number", "db", "degrees", "relative", "integer", "boolean", "all_of"]
+__all__ = ["Result", "number", "db", "degrees", "relative", "integer", "boolean", "sequence", "all_of"]
 
 
 @dataclass(frozen=True)

@@ -16,16 +16,19 @@ class Widget:
 
     title = ""
 
-    def _figure(self, ncols: int, figsize, **kw):
+    def _figure(self, figsize, mosaic):
+        """A figure with axes laid out by ``plt.subplot_mosaic(mosaic)``; returns the axes dict.
+
+        9.6 inches wide at most, so the figure fits a notebook cell on a laptop screen."""
         with plt.ioff():
-            fig, axes = plt.subplots(1, ncols, figsize=figsize, **kw)
+            fig, axes = plt.subplot_mosaic(mosaic, figsize=figsize)
         canvas = fig.canvas
         if isinstance(canvas, widgets.DOMWidget):
             canvas.header_visible = False
             canvas.toolbar_position = "left"
             canvas.resizable = False
         self.fig = fig
-        return fig, axes
+        return axes
 
     def _finish(self, controls):
         self.controls = controls

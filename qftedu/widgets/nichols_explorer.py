@@ -31,13 +31,14 @@ class NicholsExplorer(Widget):
         self.base_resp = frequency_response(self.base, self.w)
         self.base_phase, self.base_mag = nichols.nichols_coordinates(self.base, self.w)
 
-        self.M_db = widgets.FloatSlider(value=M_db, min=-12, max=12, step=0.25, description="M (dB)",
+        self.M_db = widgets.FloatSlider(value=M_db, min=-12, max=12, step=0.01, description="M (dB)",
                                         continuous_update=True, readout_format=".2f")
         self.N_deg = widgets.FloatSlider(value=N_deg, min=-175, max=-5, step=1, description="N (deg)")
         self.gain = widgets.FloatLogSlider(value=gain, base=10, min=-1, max=1, step=0.01,
                                            description="gain k", readout_format=".3g")
 
-        fig, (ax_nq, ax_n) = self._figure(2, (11, 4.8), gridspec_kw=dict(width_ratios=[1, 1.4]))
+        axes = self._figure((9.6, 4.4), [["nyquist", "nichols", "nichols"]])
+        ax_nq, ax_n = axes["nyquist"], axes["nichols"]
         plotting.nyquist_plane(ax_nq, lim=2.5)
         ax_nq.set_title("Nyquist plane")
         plotting.nichols_chart(ax_n, mag_range_db=(-30, 30))

@@ -46,7 +46,8 @@ class StabilityExplorer(Widget):
                                        layout=widgets.Layout(width="360px"))
         self.gain = widgets.FloatLogSlider(value=PRESETS[self.preset.value][1], base=10, min=-2, max=4,
                                            step=0.01, description="gain k", readout_format=".4g")
-        fig, (ax_nq, ax_n, ax_s) = self._figure(3, (13, 4.6), gridspec_kw=dict(width_ratios=[1, 1.6, 0.9]))
+        axes = self._figure((9.6, 7.6), [["nyquist", "poles"], ["nichols", "nichols"]])
+        ax_nq, ax_n, ax_s = axes["nyquist"], axes["nichols"], axes["poles"]
         plotting.nyquist_plane(ax_nq, lim=2.5)
         ax_nq.set_title(f"Nyquist (|L| > {NYQUIST_RADIUS:g} compressed)", fontsize=9)
         plotting.nichols_chart(ax_n, phase_range=PHASE_RANGE, mag_range_db=MAG_RANGE, labels=False)
