@@ -34,10 +34,9 @@ class Widget:
         self.controls = controls
         self.readout = widgets.HTML()
         parts = [widgets.HTML(f"<b>{self.title}</b>")] if self.title else []
-        parts += [widgets.HBox(controls, layout=widgets.Layout(flex_flow="row wrap"))]
+        parts += [widgets.HBox(controls, layout=widgets.Layout(flex_flow="row wrap")), self.readout]
         if isinstance(self.fig.canvas, widgets.DOMWidget):
             parts.append(self.fig.canvas)
-        parts.append(self.readout)
         self.ui = widgets.VBox(parts)
         for c in controls:
             if hasattr(c, "value"):
