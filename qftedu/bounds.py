@@ -1,0 +1,499 @@
+"""QFT bounds on the nominal open loop L0, exact, on the Nichols chart (thesis §4.3–4.5, §6.4–6.6).
+
+For a template point p (nominal p0), the loop of that plant is L = L0·p/p0. Write its magnitude as
+x = |L0|·|p|/|p0| and its phase as φ = arg L0 + arg p − arg p0. Each closed-loop specification is
+then a quadratic inequality in x at every phase (Chait–Yaniv):
+
+* robust margin      |L/(1+L)| ≤ W :  (W² − 1)x² + 2W²x cos φ + W² ≥ 0
+* sensitivity        |1/(1+L)| ≤ W :  x² + 2x cos φ + 1 − 1/W² ≥ 0
+* input disturbance  |p/(1+L)| ≤ W :  x² + 2x cos φ + 1 − |p|²/W² ≥ 0
+* control effort     |K/(1+L)| ≤ W :  (W² − 1/|p|²)x² + 2W²x cos φ + W² ≥ 0
+
+and the tracking spread between two points a, b is a quadratic in r = |K| (Horowitz–Sidi).
+Solving each quadratic gives the forbidden interval(s) of |L0|; the bound at one phase is their
+union over the template: one forbidden band, "stay above", "stay below", or several bands.
+
+A :class:`BoundSet` holds these forbidden bands (in dB of |L0|) on a phase grid (default 1°,
+−360°…0°), answers :meth:`BoundSet.satisfied` exactly, and draws itself (solid: L0 must stay
+above, dashed: below). Frequencies in rad/s, magnitudes in dB, phases in degrees.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .specs import allowed_spread_db, weight_on
+from .uncertainty import Template
+
+__all__ = [
+    "BoundSet", "InfeasibleSpecError", "PHASES", "margin", "sensitivity", "input_disturbance",
+    "control_effort", "tracking", "tracking_bisection", "u_contour", "combine",
+]
+
+#: The default phase grid of the bounds: −360° … 0° in steps of 1° (361 phases).
+PHASES = np.linspace(-360.0, 0.0, 361)
+#: Magnitudes of |L0| beyond ±this many dB count as "any gain" when judging feasibility.
+FEASIBLE_DB = 200.0
+
+
+class InfeasibleSpecError(ValueError):
+    """No nominal loop of any gain and phase meets the spec at some frequency."""
+
+
+def _db(x):
+    with np.errstate(divide="ignore"):
+        return 20.0 * np.log10(x)
+
+
+# ----------------------------------------------------------------------------------------------
+# quadratic inequalities and unions of intervals
+
+
+def _forbidden(a, b, c, cos_phi, offset_db):
+    """Intervals of |L0| (dB) where a·x² + b·cosφ·x + c < 0 for x > 0, x = |L0|·10^(offset_db/20).
+
+    a, b, c, offset_db broadcast against cos_phi (phases × items). Returns (lo1, hi1, lo2, hi2),
+    the (at most two) forbidden intervals in dB of |L0|, NaN where absent, ±inf for unbounded.
+    """
+    B = b * cos_phi
+    a = np.broadcast_to(a, B.shape)
+    c = np.broadcast_to(c, B.shape)
+    off = np.broadcast_to(offset_db, B.shape)
+    scale = np.abs(a) + np.abs(B) + np.abs(c)
+    lin = np.abs(a) <= 1e-12 * scale
+    disc = B * B - 4 * a * c
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # numerically stable roots
+        q = -0.5 * (B + np.where(B >= 0, sq, -sq))
+        r1 = np.where(q != 0, q / np.where(lin, 1.0, a), 0.0)
+        r2 = np.where(q != 0, c / q, 0.0)
+        lo_r, hi_r = np.minimum(r1, r2), np.maximum(r1, r2)
+        root_lin = -c / B
+    nan = np.full(B.shape, np.nan)
+    lo1, hi1, lo2, hi2 = nan.copy(), nan.copy(), nan.copy(), nan.copy()
+
+    # a > 0: forbidden between the roots
+    m = (~lin) & (a > 0) & (disc > 0) & (hi_r > 0)
+    lo1[m] = np.maximum(lo_r[m], 0.0)
+    hi1[m] = hi_r[m]
+    # a < 0: forbidden outside the roots (or everywhere without real roots)
+    neg = (~lin) & (a < 0)
+    m = neg & (disc <= 0)
+    lo1[m], hi1[m] = 0.0, np.inf
+    m = neg & (disc > 0)
+    m_lo = m & (lo_r > 0)
+    lo1[m_lo], hi1[m_lo] = 0.0, lo_r[m_lo]
+    m_hi = m & (hi_r > 0)
+    lo2[m_hi] = np.maximum(hi_r[m_hi], 0.0)
+    hi2[m_hi] = np.inf
+    m_all = m & (hi_r <= 0)
+    lo1[m_all], hi1[m_all] = 0.0, np.inf
+    # a = 0: B x + c < 0
+    m = lin & (B > 0) & (root_lin > 0)
+    lo1[m], hi1[m] = 0.0, root_lin[m]
+    m = lin & (B < 0)
+    lo1[m] = np.maximum(root_lin[m], 0.0)
+    hi1[m] = np.inf
+    m = lin & (B == 0) & (c < 0)
+    lo1[m], hi1[m] = 0.0, np.inf
+
+    def to_db(x):
+        return _db(x) - off
+
+    return to_db(lo1), to_db(hi1), to_db(lo2), to_db(hi2)
+
+
+def _union(lo, hi):
+    """Union of intervals per row. lo, hi: (rows, m) with NaN for absent. Returns padded
+    (rows, k) arrays of band starts and ends (NaN padding), bands sorted and disjoint."""
+    rows, m = lo.shape
+    key = np.where(np.isnan(lo), np.inf, lo)
+    order = np.argsort(key, axis=1)
+    lo_s = np.take_along_axis(lo, order, axis=1)
+    hi_s = np.take_along_axis(hi, order, axis=1)
+    valid = ~np.isnan(lo_s)
+    hi_cm = np.maximum.accumulate(np.where(valid, hi_s, -np.inf), axis=1)
+    prev = np.concatenate([np.full((rows, 1), -np.inf), hi_cm[:, :-1]], axis=1)
+    new = valid & (lo_s > prev)
+    new[:, 0] = valid[:, 0]  # the first interval of a row always starts a band (even at −inf)
+    nxt_new = np.concatenate([new[:, 1:] | ~valid[:, 1:], np.ones((rows, 1), dtype=bool)], axis=1)
+    last = valid & nxt_new
+    counts = new.sum(axis=1)
+    k = max(int(counts.max()) if rows else 0, 1)
+    starts = np.full((rows, k), np.nan)
+    ends = np.full((rows, k), np.nan)
+    band = np.cumsum(new, axis=1) - 1
+    r, c = np.nonzero(new)
+    starts[r, band[r, c]] = lo_s[r, c]
+    r, c = np.nonzero(last)
+    ends[r, band[r, c]] = hi_cm[r, c]
+    return starts, ends
+
+
+# ----------------------------------------------------------------------------------------------
+# the bound set
+
+
+class BoundSet:
+    """Forbidden regions for the nominal loop L0 at each design frequency.
+
+    Attributes
+    ----------
+    kind : str
+        "margin", "sensitivity", "input disturbance", "control effort", "tracking", "u-contour"
+        or "combined".
+    w : ndarray (n_w,)
+        Design frequencies, rad/s.
+    phases : ndarray (n_phi,)
+        The phase grid, degrees (−360°…0° unless asked otherwise).
+    lo, hi : list of ndarrays (n_phi, n_bands)
+        Per frequency, the forbidden bands of 20·log10|L0| (dB) at each grid phase, NaN-padded;
+        ``lo`` may be −inf (forbidden down to zero gain) and ``hi`` +inf (forbidden for any gain above).
+    """
+
+    def __init__(self, kind, w, phases, lo, hi, direct, tpl=None, spec=None):
+        self.kind = kind
+        self.w = np.asarray(w, dtype=float)
+        self.phases = np.asarray(phases, dtype=float)
+        self.lo, self.hi = list(lo), list(hi)
+        self._direct = direct  # (i_w, L0 array) -> bool array, exact
+        self.template = tpl
+        self.spec = spec
+
+    def __len__(self):
+        return self.w.size
+
+    def __repr__(self):
+        return f"BoundSet({self.kind}, {self.w.size} frequencies, {self.phases.size} phases)"
+
+    # ---- queries --------------------------------------------------------------------------
+    def _index(self, omega) -> int:
+        i = np.flatnonzero(np.isclose(self.w, omega, rtol=1e-9))
+        if not i.size:
+            raise ValueError(f"no bound at ω = {omega:g} rad/s; the bounds are at {self.w.tolist()}")
+        return int(i[0])
+
+    def _wrap(self, phase_deg):
+        lo, hi = self.phases[0], self.phases[-1]
+        period = 360.0
+        return lo + np.mod(phase_deg - lo, period) if hi - lo >= period - 1e-9 else phase_deg
+
+    def forbidden_at(self, i: int, phase_deg, mag_db):
+        """True where (phase_deg, mag_db) of L0 lies inside a forbidden band of frequency ``i``,
+        for phases on the grid (others are rounded to the nearest grid phase)."""
+        ph = self._wrap(np.asarray(phase_deg, dtype=float))
+        step = self.phases[1] - self.phases[0]
+        j = np.clip(np.rint((ph - self.phases[0]) / step).astype(int), 0, self.phases.size - 1)
+        m = np.asarray(mag_db, dtype=float)[..., None]
+        inside = (self.lo[i][j] < m) & (m < self.hi[i][j])
+        return np.any(inside, axis=-1)
+
+    def satisfied(self, L0) -> np.ndarray:
+        """Whether nominal-loop values L0 meet the spec for every plant of the template.
+
+        ``L0``: complex array of shape (n_w,) or (n_w, k), one row per design frequency.
+        Returns booleans of the same shape. Phases on the bound's grid are answered from the
+        stored bands; others by direct evaluation over the template (both exact).
+        """
+        L0 = np.asarray(L0, dtype=complex)
+        one = L0.ndim == 1
+        L = L0[:, None] if one else L0
+        if L.shape[0] != self.w.size:
+            raise ValueError(f"L0 must have one row per design frequency ({self.w.size}), got shape {L0.shape}")
+        if np.any(~np.isfinite(L)) or np.any(L == 0):
+            raise ValueError("L0 must be finite and non-zero (it has no phase at zero gain)")
+        out = np.empty(L.shape, dtype=bool)
+        step = self.phases[1] - self.phases[0]
+        for i in range(self.w.size):
+            ph = self._wrap(np.angle(L[i], deg=True))
+            on_grid = np.abs((ph - self.phases[0]) / step - np.rint((ph - self.phases[0]) / step)) < 1e-9
+            out[i, on_grid] = ~self.forbidden_at(i, ph[on_grid], _db(np.abs(L[i, on_grid])))
+            if (~on_grid).any():
+                out[i, ~on_grid] = self._direct(i, L[i, ~on_grid])
+        return out[:, 0] if one else out
+
+    def stay_above_db(self, i: int) -> np.ndarray:
+        """At each grid phase of frequency ``i``, the top of the forbidden band that reaches down to
+        zero gain (−∞ dB): the classic single-valued "stay above" line. NaN where no band does."""
+        lo, hi = self.lo[i], self.hi[i]
+        from_zero = np.isneginf(lo)
+        return np.where(from_zero.any(axis=1), np.where(from_zero, hi, -np.inf).max(axis=1), np.nan)
+
+    # ---- drawing --------------------------------------------------------------------------
+    def plot(self, ax, colors=None, label=True, lw=1.6, mag_range_db=(-60.0, 80.0)):
+        """Draw the bounds on a Nichols chart ``ax``: solid where L0 must stay above (the top edge of
+        a forbidden band), dashed where it must stay below (the bottom edge). Returns the lines."""
+        from .plotting import NicholsLine
+
+        lines = []
+        for i, w in enumerate(self.w):
+            color = colors[i % len(colors)] if colors else f"C{i % 10}"
+            for j in range(self.lo[i].shape[1]):
+                count = np.sum(~np.isnan(self.lo[i]), axis=1)
+                for edge, style in ((self.hi[i][:, j], "-"), (self.lo[i][:, j], "--")):
+                    e = np.where(np.isfinite(edge) & (edge > mag_range_db[0]) & (edge < mag_range_db[1]), edge, np.nan)
+                    # band j at neighbouring phases is the same band only if the count of bands is
+                    # the same and the edge moves little: break the line elsewhere
+                    jump = (np.abs(np.diff(e)) > 3.0) | (np.diff(count) != 0)
+                    e = np.insert(e, np.flatnonzero(jump) + 1, np.nan)
+                    ph = np.insert(self.phases, np.flatnonzero(jump) + 1, np.nan)
+                    if np.all(np.isnan(e)):
+                        continue
+                    lab = f"{w:g} rad/s" if (label and not any(getattr(l, "_qft_w", None) == w for l in lines)) else None
+                    line = NicholsLine(ax, ph, e, color=color, ls=style, lw=lw,
+                                       **({"label": lab} if lab else {}))
+                    line._qft_w = w
+                    lines.append(line)
+        return lines
+
+
+# ----------------------------------------------------------------------------------------------
+# constructors
+
+
+def _template(tpl) -> Template:
+    if not isinstance(tpl, Template):
+        raise TypeError(f"expected a qftedu.Template, got {type(tpl).__name__}")
+    return tpl
+
+
+def _check_feasible(kind, w, lo, hi):
+    for i in range(len(w)):
+        covered = np.any((lo[i] <= -FEASIBLE_DB) & (hi[i] >= FEASIBLE_DB), axis=1)
+        if np.all(covered):
+            raise InfeasibleSpecError(
+                f"{kind} bound at ω = {w[i]:g} rad/s: no nominal loop of any phase and of gain within "
+                f"±{FEASIBLE_DB:g} dB meets it (the spec is tighter than the template allows)")
+
+
+def _point_bound(kind, tpl, W, coeffs, closed_loop, phases, weight_name="W"):
+    """Bounds of a per-point quadratic spec. coeffs(Wi, |p|) -> (a, b, c) arrays over points;
+    closed_loop(L, p, p0, L0) -> the closed-loop quantity compared with W."""
+    tpl = _template(tpl)
+    Wv = weight_on(W, tpl.w, weight_name)
+    phases = PHASES if phases is None else np.asarray(phases, dtype=float)
+    rel_phase = np.radians(tpl.relative_phase_deg)   # θ − θ0
+    rel_db = tpl.mag_db - tpl.mag_db[:, [tpl.nominal]]  # |p|/|p0| in dB
+    lo_all, hi_all = [], []
+    phi0 = np.radians(phases)[:, None]
+    for i in range(tpl.w.size):
+        a, b, c = coeffs(Wv[i], np.abs(tpl.points[i]))
+        cos_phi = np.cos(phi0 + rel_phase[i][None, :])
+        lo1, hi1, lo2, hi2 = _forbidden(a, b, c, cos_phi, rel_db[i][None, :])
+        s, e = _union(np.hstack([lo1, lo2]), np.hstack([hi1, hi2]))
+        lo_all.append(s)
+        hi_all.append(e)
+
+    def direct(i, L0):
+        p = tpl.points[i][None, :]
+        p0 = tpl.nominal_values[i]
+        L = L0[:, None] * p / p0
+        return np.all(closed_loop(L, p, p0, L0[:, None]) <= Wv[i] * (1 + 1e-12), axis=1)
+
+    _check_feasible(kind, tpl.w, lo_all, hi_all)
+    return BoundSet(kind, tpl.w, phases, lo_all, hi_all, direct, tpl, Wv)
+
+
+def margin(tpl, M, phases=None) -> BoundSet:
+    """Robust margin |L/(1+L)| ≤ M for every plant (M linear: number, array over tpl.w, or TF)."""
+    return _point_bound(
+        "margin", tpl, M,
+        lambda W, p: (W * W - 1.0, 2.0 * W * W, W * W),
+        lambda L, p, p0, L0: np.abs(L / (1 + L)), phases, "M")
+
+
+def sensitivity(tpl, W, phases=None) -> BoundSet:
+    """Output-disturbance rejection (sensitivity) |1/(1+L)| ≤ W for every plant."""
+    return _point_bound(
+        "sensitivity", tpl, W,
+        lambda W, p: (np.ones_like(p), 2.0 * np.ones_like(p), np.full_like(p, 1.0 - 1.0 / (W * W))),
+        lambda L, p, p0, L0: np.abs(1 / (1 + L)), phases)
+
+
+def input_disturbance(tpl, W, phases=None) -> BoundSet:
+    """Input-disturbance rejection |P/(1+L)| ≤ W for every plant."""
+    return _point_bound(
+        "input disturbance", tpl, W,
+        lambda W, p: (np.ones_like(p), 2.0 * np.ones_like(p), 1.0 - p * p / (W * W)),
+        lambda L, p, p0, L0: np.abs(p / (1 + L)), phases)
+
+
+def control_effort(tpl, W, phases=None) -> BoundSet:
+    """Control effort |K/(1+L)| ≤ W for every plant (K = L0/P0)."""
+    return _point_bound(
+        "control effort", tpl, W,
+        lambda W, p: (W * W - 1.0 / (p * p), 2.0 * W * W * np.ones_like(p), np.full_like(p, W * W)),
+        lambda L, p, p0, L0: np.abs(L0 / p0 / (1 + L)), phases)
+
+
+def _spread_db(L):
+    T = _db(np.abs(L / (1 + L)))
+    return T.max(axis=-1) - T.min(axis=-1)
+
+
+def _owners(ratio, phases, scan_db):
+    """Per phase, the template columns that give the largest or the smallest |T| at some gain of
+    a scan: the only points a tracking spread can come from. Returns (max_owners, min_owners),
+    arrays (n_phi, k) of column indices padded by repeats."""
+    mags = 10 ** (scan_db / 20.0)
+    amax, amin = [], []
+    chunk = max(1, int(1.5e6 // max(1, mags.size * ratio.size)))
+    for j in range(0, phases.size, chunk):
+        unit = np.exp(1j * np.radians(phases[j:j + chunk]))
+        L = mags[None, :, None] * unit[:, None, None] * ratio[None, None, :]
+        T = np.abs(L / (1 + L))
+        amax.append(T.argmax(axis=2))
+        amin.append(T.argmin(axis=2))
+    amax, amin = np.vstack(amax), np.vstack(amin)
+
+    def padded(a):
+        # owners change quickly near the critical point: take each phase's and its neighbours'
+        a = np.hstack([a, np.roll(a, 1, axis=0), np.roll(a, -1, axis=0)])
+        rows = [np.unique(r) for r in a]
+        k = max(len(r) for r in rows)
+        return np.array([np.concatenate([r, np.full(k - len(r), r[0])]) for r in rows])
+
+    return padded(amax), padded(amin)
+
+
+def tracking(tpl, upper, lower, phases=None, max_points: int = 200, scan_step_db: float = 1.0) -> BoundSet:
+    """Tracking bound: the closed-loop gain spread over the template must not exceed
+    δ(ω) = 20log|B_U(jω)| − 20log|B_L(jω)| (``upper``, ``lower``: TransferFunctions, numbers or
+    arrays over tpl.w).
+
+    Exact, by the pairwise quadratic in r = |K| (Horowitz–Sidi) for the ordered pairs (a, b) of
+    template points with a giving the largest and b the smallest |T| at some gain: a scan of the
+    gain in ``scan_step_db`` steps finds these "owners" at each phase (and its neighbours), so the cost is
+    O(n·scan + owners²) rather than O(n²). A template of more than ``max_points`` points is first
+    reduced to its outline (:meth:`~qftedu.Template.boundary`): by the maximum modulus principle the
+    largest and smallest |T| over a simply connected template lie on its boundary.
+    """
+    tpl = _template(tpl)
+    delta = allowed_spread_db(upper, lower, tpl.w)
+    work = tpl.boundary() if tpl.n > max_points else tpl
+    phases = PHASES if phases is None else np.asarray(phases, dtype=float)
+    scan = np.arange(-80.0, 120.0 + scan_step_db, scan_step_db)
+    lo_all, hi_all = [], []
+    for i in range(work.w.size):
+        d2 = 10 ** (delta[i] / 10.0)  # d²
+        ratio = np.unique(work.points[i]) / work.nominal_values[i]
+        amax, amin = _owners(ratio, phases, scan)
+        ka, kb = amax.shape[1], amin.shape[1]
+        ia = np.repeat(amax, kb, axis=1)        # (n_phi, ka·kb)
+        ib = np.tile(amin, (1, ka))
+        ra, rb = np.abs(ratio)[ia], np.abs(ratio)[ib]
+        ta, tb = np.angle(ratio)[ia], np.angle(ratio)[ib]
+        # with r = |L0| (so |L_a| = r·ra): A r² + B r + C > 0 is forbidden
+        A = ra * ra * rb * rb * (1.0 - d2)
+        phi0 = np.radians(phases)[:, None]
+        B = 2.0 * ra * rb * (ra * np.cos(phi0 + tb) - d2 * rb * np.cos(phi0 + ta))
+        C = ra * ra - d2 * rb * rb
+        lo1, hi1, lo2, hi2 = _forbidden(-A, -1.0, -C, B, 0.0)
+        s_, e_ = _union(np.hstack([lo1, lo2]), np.hstack([hi1, hi2]))
+        lo_all.append(s_)
+        hi_all.append(e_)
+
+    def direct(i, L0):
+        L = L0[:, None] * tpl.points[i][None, :] / tpl.nominal_values[i]
+        return _spread_db(L) <= delta[i] + 1e-9
+
+    _check_feasible("tracking", tpl.w, lo_all, hi_all)
+    return BoundSet("tracking", tpl.w, phases, lo_all, hi_all, direct, tpl, delta)
+
+
+def tracking_bisection(tpl, upper, lower, phases=None, mag_range_db=(-60.0, 120.0), tol_db=1e-4):
+    """The thesis's tracking-bound algorithm (§6.4), kept as the teaching reference.
+
+    At each phase, bisect on |L0| (dB) for the smallest gain at which the closed-loop spread over
+    the template is at most δ(ω), assuming the spread falls as the gain rises. Returns an array
+    (n_w, n_phi) of bound magnitudes in dB (the "stay above" line). O(n) per step.
+    """
+    tpl = _template(tpl)
+    delta = allowed_spread_db(upper, lower, tpl.w)
+    phases = PHASES if phases is None else np.asarray(phases, dtype=float)
+    out = np.empty((tpl.w.size, phases.size))
+    for i in range(tpl.w.size):
+        ratio = tpl.points[i] / tpl.nominal_values[i]
+        lo = np.full(phases.size, mag_range_db[0])
+        hi = np.full(phases.size, mag_range_db[1])
+        unit = np.exp(1j * np.radians(phases))[:, None]
+        while np.max(hi - lo) > tol_db:
+            mid = 0.5 * (lo + hi)
+            ok = _spread_db(10 ** (mid[:, None] / 20) * unit * ratio[None, :]) <= delta[i]
+            hi = np.where(ok, mid, hi)
+            lo = np.where(ok, lo, mid)
+        out[i] = hi
+    return out
+
+
+def u_contour(M, plant=None, delta_db=None, w_high=None, phases=None, step_db=0.1) -> BoundSet:
+    """The universal high-frequency bound (U-contour) for a margin |T| ≤ M.
+
+    At high frequency every template becomes a vertical segment: the plants differ only in
+    high-frequency gain. Its extent relative to the nominal, [g_min, g_max] dB, is read from
+    ``plant`` (an :class:`~qftedu.UncertainPlant`, evaluated on its vertices and random draws at
+    ``w_high``, default 1000× its highest pole or zero) or given as ``delta_db`` (the nominal then
+    being the lowest-gain plant, g ∈ [0, Δ]). The U-contour is the M-contour stretched downward by
+    g_max and upward by −g_min: the margin bound of that segment. Returns a one-frequency BoundSet
+    at ``w_high``.
+    """
+    if plant is None and delta_db is None:
+        raise ValueError("give the plant (an UncertainPlant) or the high-frequency template length delta_db")
+    if plant is not None:
+        if w_high is None:
+            G0 = plant.tf()
+            feats = np.abs(np.concatenate([np.roots(G0.num[0][0]), np.roots(G0.den[0][0])]))
+            w_high = 1e3 * max(1.0, feats.max() if feats.size else 1.0)
+        params = plant._with_nominal({k: np.concatenate([plant.vertices()[k], plant.random(200)[k]])
+                                      for k in plant.names})
+        P = plant.response([w_high], params)[0]
+        g = _db(np.abs(P / P[0]))
+        g_min, g_max = float(g.min()), float(g.max())
+        p0 = P[0]
+    else:
+        if not delta_db >= 0:
+            raise ValueError(f"delta_db must be non-negative, got {delta_db}")
+        g_min, g_max = 0.0, float(delta_db)
+        w_high = 1e6 if w_high is None else w_high
+        p0 = 1.0 + 0j
+    gains = np.unique(np.concatenate([np.arange(g_min, g_max, step_db), [g_max]]))
+    pts = np.concatenate([[p0], p0 * 10 ** (gains / 20)])[None, :]
+    bs = margin(Template([w_high], pts, 0, None, [np.degrees(np.angle(p0))]), M, phases)
+    bs.kind = "u-contour"
+    bs.delta_db = g_max - g_min
+    return bs
+
+
+def combine(*bound_sets: BoundSet) -> BoundSet:
+    """The intersection of the specs (the union of their forbidden bands), frequency by frequency.
+
+    Bound sets at different frequencies are merged: the result has every frequency of any of them.
+    All must share one phase grid.
+    """
+    if not bound_sets:
+        raise ValueError("combine needs at least one BoundSet")
+    phases = bound_sets[0].phases
+    for b in bound_sets:
+        if not isinstance(b, BoundSet):
+            raise TypeError(f"combine takes BoundSets, got {type(b).__name__}")
+        if b.phases.shape != phases.shape or not np.allclose(b.phases, phases):
+            raise ValueError("bound sets on different phase grids cannot be combined")
+    ws = np.unique(np.concatenate([b.w for b in bound_sets]))
+    members = []  # per frequency: list of (bound set, index)
+    lo_all, hi_all = [], []
+    for w in ws:
+        mem = [(b, int(np.flatnonzero(np.isclose(b.w, w))[0])) for b in bound_sets if np.any(np.isclose(b.w, w))]
+        members.append(mem)
+        s, e = _union(np.hstack([b.lo[i] for b, i in mem]), np.hstack([b.hi[i] for b, i in mem]))
+        lo_all.append(s)
+        hi_all.append(e)
+
+    def direct(i, L0):
+        ok = np.ones(L0.shape, dtype=bool)
+        for b, j in members[i]:
+            ok &= b._direct(j, L0)
+        return ok
+
+    out = BoundSet("combined", ws, phases, lo_all, hi_all, direct)
+    out.parts = bound_sets
+    return out

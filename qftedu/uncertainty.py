@@ -1,0 +1,498 @@
+"""Uncertain plants and their templates (thesis §3.3, §4.2, §6.2–6.3).
+
+An :class:`UncertainPlant` is a model ``model(s, **params)`` written with ordinary arithmetic, plus a
+box of parameter ranges. The same model evaluates on numpy arrays (vectorised over parameter
+samples, for templates) and on ``s = control.tf('s')`` (for one plant's ``TransferFunction``).
+
+A :class:`Template` holds the values of a set of plants at each design frequency: a complex array
+of shape (frequencies, plants), one column per plant, with one column marked as the nominal.
+Frequencies are in rad/s, magnitudes in dB, phases in degrees.
+"""
+from __future__ import annotations
+
+import inspect
+import itertools
+
+import control
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import ConvexHull
+
+__all__ = ["UncertainPlant", "Template", "DiskUncertainty"]
+
+
+def _check_frequencies(w) -> np.ndarray:
+    w = np.atleast_1d(np.asarray(w, dtype=float))
+    if w.ndim != 1 or w.size == 0:
+        raise ValueError("design frequencies must be a non-empty 1-D array (rad/s)")
+    bad = ~np.isfinite(w) | (w <= 0)
+    if bad.any():
+        raise ValueError(f"design frequencies must be positive and finite (rad/s), got {w[bad][0]}")
+    return w
+
+
+class Template:
+    """Values of a set of plants at each design frequency, with a nominal.
+
+    Parameters
+    ----------
+    w : array (n_w,)
+        Design frequencies, rad/s, positive.
+    points : complex array (n_w, n)
+        Plant values P(jω); column ``nominal`` is the nominal plant.
+    nominal : int
+        Column index of the nominal plant.
+    params : dict of arrays (n,), optional
+        The parameter values of each column, when the template came from an :class:`UncertainPlant`.
+    nominal_phase_deg : array (n_w,), optional
+        Continuous phase of the nominal plant (degrees). Without it the phase is unwrapped along
+        the frequencies, which needs design frequencies close enough for < 180° steps.
+    """
+
+    def __init__(self, w, points, nominal=0, params=None, nominal_phase_deg=None):
+        self.w = _check_frequencies(w)
+        pts = np.asarray(points, dtype=complex)
+        if pts.ndim == 1:
+            pts = pts[None, :]
+        if pts.shape[0] != self.w.size:
+            raise ValueError(f"points must have one row per frequency: {self.w.size} frequencies, "
+                             f"got shape {pts.shape}")
+        if nominal is None:
+            raise ValueError("a template needs its nominal plant: give nominal=<column index>")
+        if not (isinstance(nominal, (int, np.integer)) and 0 <= nominal < pts.shape[1]):
+            raise ValueError(f"nominal must be a column index in 0..{pts.shape[1] - 1}, got {nominal!r}")
+        bad = ~np.isfinite(pts) | (pts == 0)
+        if bad.any():
+            i, j = np.argwhere(bad)[0]
+            raise ValueError(f"template point {j} at ω = {self.w[i]:g} rad/s is {pts[i, j]} "
+                             "(zero, infinite or NaN): a plant has a pole or zero there")
+        self.points = pts
+        self.nominal = int(nominal)
+        self.params = params
+        p0 = pts[:, self.nominal]
+        if nominal_phase_deg is None:
+            nominal_phase_deg = np.degrees(np.unwrap(np.angle(p0)))
+        self.nominal_phase_deg = np.asarray(nominal_phase_deg, dtype=float)
+
+    @property
+    def n(self) -> int:
+        """Number of plants (columns)."""
+        return self.points.shape[1]
+
+    @property
+    def nominal_values(self) -> np.ndarray:
+        """P0(jω) at the design frequencies, shape (n_w,)."""
+        return self.points[:, self.nominal]
+
+    @property
+    def mag_db(self) -> np.ndarray:
+        """|P(jω)| in dB, shape (n_w, n)."""
+        return 20.0 * np.log10(np.abs(self.points))
+
+    @property
+    def relative_phase_deg(self) -> np.ndarray:
+        """arg(P/P0) in degrees, in (−180°, 180°], shape (n_w, n)."""
+        return np.angle(self.points / self.nominal_values[:, None], deg=True)
+
+    @property
+    def phase_deg(self) -> np.ndarray:
+        """Phase in degrees, continuous relative to the nominal's continuous phase, shape (n_w, n)."""
+        return self.nominal_phase_deg[:, None] + self.relative_phase_deg
+
+    def at(self, i) -> "Template":
+        """The template at the frequencies selected by index/slice/mask ``i``."""
+        idx = np.atleast_1d(np.arange(self.w.size)[i])
+        params = None if self.params is None else self.params
+        return Template(self.w[idx], self.points[idx], self.nominal, params, self.nominal_phase_deg[idx])
+
+    def _with_columns(self, cols_per_freq) -> "Template":
+        """A template keeping, at each frequency, the given columns (nominal first, padded by repeats)."""
+        width = max(len(c) for c in cols_per_freq)
+        pts = np.empty((self.w.size, width + 1), dtype=complex)
+        for i, cols in enumerate(cols_per_freq):
+            cols = np.asarray(cols, dtype=int)
+            row = np.concatenate([[self.nominal], cols, np.full(width - len(cols), cols[0] if len(cols) else self.nominal)])
+            pts[i] = self.points[i, row]
+        return Template(self.w, pts, 0, None, self.nominal_phase_deg)
+
+    def convex_hull(self, densify_db: float | None = 0.5) -> "Template":
+        """The convex hull of each frequency's template in Nichols coordinates (phase, dB).
+
+        Returns a :class:`Template` whose columns are the nominal followed by the hull's vertices
+        (padded by repeats, so every frequency has the same width); with ``densify_db`` the hull's
+        edges are filled with points no further apart than that (in dB and degrees), so that bounds
+        computed from it cover the whole hull, not only its corners. Uses ``scipy.spatial``.
+        """
+        rows = []
+        for i in range(self.w.size):
+            xy = np.c_[self.relative_phase_deg[i], self.mag_db[i]]
+            try:
+                hull = ConvexHull(xy)
+                verts = hull.vertices
+            except Exception:  # degenerate (collinear or too few points): keep all
+                verts = np.arange(self.n)
+            rows.append(xy[verts])
+        pts = []
+        for i, v in enumerate(rows):
+            if densify_db and len(v) > 1:
+                seg = []
+                for a, b in zip(v, np.roll(v, -1, axis=0)):
+                    k = max(1, int(np.ceil(np.max(np.abs(b - a)) / densify_db)))
+                    seg.append(a + (b - a) * np.linspace(0, 1, k, endpoint=False)[:, None])
+                v = np.concatenate(seg)
+            rows[i] = v
+        width = max(len(v) for v in rows)
+        out = np.empty((self.w.size, width + 1), dtype=complex)
+        for i, v in enumerate(rows):
+            v = np.concatenate([v, np.repeat(v[:1], width - len(v), axis=0)])
+            vals = 10 ** (v[:, 1] / 20) * np.exp(1j * np.radians(v[:, 0])) * self.nominal_values[i] / abs(self.nominal_values[i])
+            out[i] = np.concatenate([[self.nominal_values[i]], vals])
+        return Template(self.w, out, 0, None, self.nominal_phase_deg)
+
+    def boundary_indices(self, cells: int | None = None) -> list:
+        """Per frequency, the columns on the template's outline (see :meth:`boundary`)."""
+        if cells is None:  # about four points per raster cell
+            cells = int(np.clip(np.sqrt(self.n / 4.0), 8, 64))
+        keep = []
+        for i in range(self.w.size):
+            if self.n <= 4 * cells:
+                keep.append(np.arange(self.n))
+                continue
+            cx = _bins(self.relative_phase_deg[i], cells)
+            cy = _bins(self.mag_db[i], cells)
+            occ = np.zeros((cells + 2, cells + 2), dtype=bool)
+            occ[cx + 1, cy + 1] = True
+            filled = ndimage.binary_fill_holes(occ)
+            interior = ndimage.binary_erosion(filled, structure=np.ones((3, 3), dtype=bool))
+            keep.append(np.flatnonzero(~interior[cx + 1, cy + 1]))
+        return keep
+
+    def outline_indices(self, max_points: int = 120, seed: int = 0) -> list:
+        """Per frequency, at most about ``max_points`` columns tracing the template's outline:
+        convex-hull vertices (evenly thinned), the outermost point of each angular sector around the
+        centroid (which follows concave stretches of a star-shaped outline), and a sample of the
+        raster outline of :meth:`boundary_indices`. The nominal column is always included."""
+        rng = np.random.default_rng(seed)
+        third = max(4, max_points // 3)
+        out = []
+        for i, idx in enumerate(self.boundary_indices()):
+            x, y = self.relative_phase_deg[i], self.mag_db[i]
+            xy = np.c_[(x - x.mean()) / (np.ptp(x) or 1.0), (y - y.mean()) / (np.ptp(y) or 1.0)]
+            keep = {self.nominal}
+            try:
+                hull = ConvexHull(xy).vertices  # in order around the hull
+                keep.update(hull[np.linspace(0, len(hull) - 1, min(len(hull), third)).astype(int)].tolist())
+            except Exception:  # degenerate (collinear) template
+                pass
+            ang = np.floor((np.arctan2(xy[:, 1], xy[:, 0]) + np.pi) / (2 * np.pi) * third).astype(int)
+            order = np.lexsort((-np.hypot(xy[:, 0], xy[:, 1]), ang))
+            first = np.r_[True, ang[order][1:] != ang[order][:-1]]
+            keep.update(order[first].tolist())
+            if len(idx) > third:
+                idx = rng.choice(idx, third, replace=False)
+            keep.update(idx.tolist())
+            out.append(np.array(sorted(keep)))
+        return out
+
+    def outline(self, max_points: int = 120) -> "Template":
+        """The template reduced to at most about ``max_points`` outline points per frequency
+        (:meth:`outline_indices`), nominal in column 0."""
+        return self._with_columns(self.outline_indices(max_points))
+
+    def boundary(self, cells: int | None = None) -> "Template":
+        """Keep only the points on each frequency's template outline (the boundary reduction).
+
+        The points are binned on a ``cells`` × ``cells`` raster of the template's extent in Nichols
+        coordinates (default: about four points per cell, 8 to 64 cells a side); enclosed holes are filled; points in raster cells whose 8 neighbours are all
+        inside the filled template are dropped. By the maximum modulus principle (T, S, … are
+        Möbius maps of L) the extreme closed-loop values over a simply connected template lie on its
+        boundary, so bounds from the reduced template equal those of the full one to within the
+        raster's resolution. Templates in several pieces keep every piece's outline. The result has
+        the nominal in column 0, then each frequency's outline points (padded by repeats).
+        """
+        return self._with_columns(self.boundary_indices(cells))
+
+
+def _bins(x: np.ndarray, cells: int) -> np.ndarray:
+    span = np.ptp(x)
+    if span == 0:
+        return np.zeros(x.size, dtype=int)
+    return np.minimum((x - x.min()) / span * cells, cells - 1).astype(int)
+
+
+class UncertainPlant:
+    """A plant model of s and named parameters, with a box of parameter ranges.
+
+    Parameters
+    ----------
+    model : callable ``model(s, **params)``
+        Ordinary arithmetic in ``s`` and the parameters, e.g. ``lambda s, k, a: k*a/(s*(s+a))``;
+        delays as ``np.exp(-T*s)`` work on numpy arrays (templates) but have no
+        ``TransferFunction`` (use a Padé approximation in the model for ``.tf``).
+    nominal : dict, optional
+        Nominal parameter values; default: the lower end of every range.
+    **ranges : (lo, hi)
+        The range of each uncertain parameter (lo ≤ hi, finite). Parameters of the model without
+        a range must be given in ``nominal``; they are then fixed.
+    """
+
+    def __init__(self, model, nominal=None, **ranges):
+        if not callable(model):
+            raise TypeError("model must be a callable model(s, **params)")
+        self.model = model
+        names = [p for p in inspect.signature(model).parameters][1:]
+        self.ranges = {}
+        for name, r in ranges.items():
+            if name not in names:
+                raise ValueError(f"parameter {name!r} is not an argument of the model {names}")
+            try:
+                lo, hi = (float(v) for v in r)
+            except (TypeError, ValueError):
+                raise ValueError(f"range of {name!r} must be a pair (lo, hi), got {r!r}") from None
+            if not (np.isfinite(lo) and np.isfinite(hi)):
+                raise ValueError(f"range of {name!r} must be finite, got ({lo}, {hi})")
+            if lo > hi:
+                raise ValueError(f"range of {name!r} is reversed or empty: lo = {lo} > hi = {hi}")
+            self.ranges[name] = (lo, hi)
+        nominal = dict(nominal or {})
+        for name in nominal:
+            if name not in names:
+                raise ValueError(f"nominal parameter {name!r} is not an argument of the model {names}")
+        for name in names:
+            if name not in nominal:
+                if name not in self.ranges:
+                    raise ValueError(f"parameter {name!r} has neither a range nor a nominal value")
+                nominal[name] = self.ranges[name][0]
+            nominal[name] = float(nominal[name])
+            if name in self.ranges:
+                lo, hi = self.ranges[name]
+                if not lo <= nominal[name] <= hi:
+                    raise ValueError(f"nominal {name} = {nominal[name]} is outside its range [{lo}, {hi}]")
+        self.nominal = nominal
+        self.names = list(self.ranges)
+        self._check_rhp_poles()
+
+    # ---- evaluation -------------------------------------------------------------------------
+    def _full(self, params: dict) -> dict:
+        full = dict(self.nominal)
+        full.update(params)
+        return full
+
+    def response(self, w, params: dict) -> np.ndarray:
+        """P(jω) for arrays of parameter values: shape (n_w, n) for ``params`` of arrays (n,)."""
+        w = _check_frequencies(w)
+        cols = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in self._full(params).items()}
+        n = max(v.size for v in cols.values())
+        cols = {k: np.broadcast_to(v, (n,))[None, :] for k, v in cols.items()}
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out = self.model(1j * w[:, None], **cols)
+        return np.broadcast_to(np.asarray(out, dtype=complex), (w.size, n)).copy()
+
+    def tf(self, **params) -> control.TransferFunction:
+        """The plant with the given parameters (the rest nominal) as a ``control.TransferFunction``."""
+        for k in params:
+            if k not in self.nominal:
+                raise ValueError(f"unknown parameter {k!r}; the model's parameters are {list(self.nominal)}")
+        try:
+            G = self.model(control.tf("s"), **self._full(params))
+        except Exception as err:
+            raise ValueError(
+                "the model does not evaluate on s = control.tf('s') (a delay np.exp(-T*s)? use a "
+                f"Padé approximation for a TransferFunction): {err}") from None
+        if not isinstance(G, control.TransferFunction):
+            G = control.tf([float(G)], [1.0])
+        return G
+
+    def nominal_tf(self) -> control.TransferFunction:
+        return self.tf()
+
+    # ---- parameter sets ---------------------------------------------------------------------
+    def vertices(self) -> dict:
+        """Parameter arrays of the 2^p corners of the box (nominal first is not guaranteed)."""
+        corners = np.array(list(itertools.product(*[self.ranges[k] for k in self.names])))
+        return {k: corners[:, i] for i, k in enumerate(self.names)}
+
+    def grid(self, n: int) -> dict:
+        """n values per parameter, all combinations (n^p plants)."""
+        total = n ** len(self.names)
+        if total > 2_000_000:
+            raise ValueError(f"a grid of {n}^{len(self.names)} = {total:.3g} plants is too large; "
+                             "use method='boundary', 'edges' or 'random'")
+        axes = [np.linspace(*self.ranges[k], n) for k in self.names]
+        mesh = np.meshgrid(*axes, indexing="ij")
+        return {k: m.ravel() for k, m in zip(self.names, mesh)}
+
+    def edges(self, n: int) -> dict:
+        """n points along every edge of the box (p·2^(p−1) edges)."""
+        p = len(self.names)
+        out = {k: [] for k in self.names}
+        t = np.linspace(0, 1, n)
+        for i in range(p):
+            others = [k for j, k in enumerate(self.names) if j != i]
+            for corner in itertools.product(*[self.ranges[k] for k in others]):
+                lo, hi = self.ranges[self.names[i]]
+                out[self.names[i]].append(lo + (hi - lo) * t)
+                for k, v in zip(others, corner):
+                    out[k].append(np.full(n, v))
+        return {k: np.concatenate(v) for k, v in out.items()}
+
+    def random(self, n: int, seed: int = 0) -> dict:
+        """n uniform random draws from the box (seeded)."""
+        rng = np.random.default_rng(seed)
+        return {k: rng.uniform(*self.ranges[k], n) for k in self.names}
+
+    def _with_nominal(self, params: dict) -> dict:
+        return {k: np.concatenate([[self.nominal[k]], np.asarray(v, dtype=float)]) for k, v in params.items()}
+
+    def _check_rhp_poles(self):
+        """Reject a family whose number of right-half-plane poles changes across the box."""
+        try:
+            self.tf()
+        except ValueError:
+            return  # not rational (a delay): nothing to count
+        # every corner for up to 6 parameters, random corners beyond (each check builds a
+        # TransferFunction, ~5 ms), and random interior draws
+        if len(self.names) <= 6:
+            sets = self.vertices()
+        else:
+            rng = np.random.default_rng(1)
+            sets = {k: np.where(rng.random(64) < 0.5, *self.ranges[k]) for k in self.names}
+        extra = self.random(32, seed=2)
+        sets = {k: np.concatenate([sets[k], extra[k]]) for k in self.names} if self.names else {}
+        n = len(next(iter(sets.values()))) if sets else 0
+        counts = {}
+        for j in range(n):
+            p = {k: sets[k][j] for k in self.names}
+            P = int(np.sum(control.poles(self.tf(**p)).real > 1e-9))
+            counts.setdefault(P, p)
+        P0 = int(np.sum(control.poles(self.tf()).real > 1e-9))
+        counts.setdefault(P0, dict(self.nominal))
+        if len(counts) > 1:
+            desc = "; ".join(f"{P} at {', '.join(f'{k}={v:g}' for k, v in p.items())}" for P, p in counts.items())
+            raise ValueError(
+                "the number of right-half-plane poles changes across the parameter box "
+                f"({desc}): QFT's stability test needs the same number for every plant; split the box")
+
+    # ---- templates --------------------------------------------------------------------------
+    def template(self, w, method: str = "grid", n: int = 5, seed: int = 0) -> Template:
+        """The template of the family at design frequencies ``w`` (rad/s).
+
+        method: ``"grid"`` (n values per parameter), ``"vertices"`` (the 2^p corners), ``"edges"``
+        (n points on every edge of the box), ``"random"`` (n uniform draws) or ``"boundary"`` (an
+        outline refinement that reaches the template's true outline without gridding: see
+        :meth:`boundary_template`). Column 0 is always the nominal plant.
+        """
+        w = _check_frequencies(w)
+        if method == "boundary":
+            return self.boundary_template(w, seed=seed)
+        makers = {"grid": lambda: self.grid(n), "vertices": self.vertices,
+                  "edges": lambda: self.edges(n), "random": lambda: self.random(n, seed)}
+        if method not in makers:
+            raise ValueError(f"unknown template method {method!r}; use one of {list(makers) + ['boundary']}")
+        params = self._with_nominal(makers[method]())
+        return self._template(w, params)
+
+    def _template(self, w, params) -> Template:
+        pts = self.response(w, params)
+        bad = ~np.isfinite(pts) | (pts == 0)
+        if bad.any():
+            i, j = np.argwhere(bad)[0]
+            where = ", ".join(f"{k}={params[k][j]:g}" for k in self.names)
+            raise ValueError(f"the plant with {where} is zero or infinite at ω = {w[i]:g} rad/s")
+        try:
+            from .systems import phase_deg
+
+            ph = phase_deg(self.tf(), w)
+        except ValueError:
+            ph = None
+        return Template(w, pts, 0, params, ph)
+
+    def boundary_template(self, w, seed: int = 0, iterations: int = 12, n_seed: int = 200) -> Template:
+        """A template of the outline of the family, found without gridding all parameters.
+
+        Start from the box's vertices (or, beyond 10 parameters, random corners) and random draws;
+        then repeatedly take the plants on each frequency's current outline (:meth:`Template.boundary`
+        and convex-hull vertices) and try their neighbours in parameter space: each parameter moved
+        towards either end of its range by a step that halves every iteration, and the midpoints of
+        outline neighbours. New plants that extend an outline are kept. The cost grows with the number
+        of outline plants, not with the size of a grid, so ten parameters take milliseconds.
+        """
+        rng = np.random.default_rng(seed)
+        p = len(self.names)
+        if p == 0:
+            return self._template(w, {})
+        lo = np.array([self.ranges[k][0] for k in self.names])
+        hi = np.array([self.ranges[k][1] for k in self.names])
+        if p <= 10:
+            corners = np.array(list(itertools.product(*zip(lo, hi))))
+        else:
+            corners = np.where(rng.random((1024, p)) < 0.5, lo, hi)
+        X = np.vstack([[self.nominal[k] for k in self.names], corners, lo + (hi - lo) * rng.random((n_seed, p))])
+
+        def evaluate(X):
+            return self.response(w, {k: X[:, i] for i, k in enumerate(self.names)})
+
+        def outline(P):
+            """Columns on some frequency's outline (nominal, column 0, included)."""
+            return np.unique(np.concatenate(Template(w, P, 0).outline_indices(240, seed)))
+
+        P = evaluate(X)
+        keep = outline(P)
+        X, P = X[keep], P[:, keep]
+        step = 0.5
+        for _ in range(iterations):
+            moves = []
+            for j in range(p):
+                for target in (lo[j], hi[j]):
+                    Y = X.copy()
+                    Y[:, j] += step * (target - Y[:, j])
+                    moves.append(Y)
+            moves.append(0.5 * (X + X[rng.permutation(len(X))]))
+            moves.append(np.clip(X + 0.3 * step * (hi - lo) * rng.normal(size=X.shape), lo, hi))
+            Y = np.vstack(moves)
+            X = np.vstack([X, Y])
+            P = np.hstack([P, evaluate(Y)])
+            keep = outline(P)
+            X, P = X[keep], P[:, keep]
+            step *= 0.6
+        params = {k: X[:, i] for i, k in enumerate(self.names)}
+        return self._template(w, params)
+
+
+class DiskUncertainty:
+    """Frequency-domain (unstructured) uncertainty around a nominal plant (thesis §3.3.2).
+
+    ``kind="additive"``: P = P0 + Δ with |Δ(jω)| ≤ |W(jω)|; ``kind="multiplicative"``:
+    P = P0 (1 + Δ) with |Δ(jω)| ≤ |W(jω)|. W is a number, an array over the frequencies or a
+    ``control.TransferFunction``. :meth:`template` samples each disk (its rim and centre).
+    """
+
+    def __init__(self, nominal, weight, kind: str = "multiplicative"):
+        if kind not in ("additive", "multiplicative"):
+            raise ValueError(f"kind must be 'additive' or 'multiplicative', got {kind!r}")
+        from .systems import as_siso
+
+        as_siso(nominal, "nominal")
+        self.nominal, self.weight, self.kind = nominal, weight, kind
+
+    def template(self, w, n: int = 64) -> Template:
+        from .specs import weight_on
+
+        w = _check_frequencies(w)
+        from .systems import frequency_response, phase_deg
+
+        p0 = frequency_response(self.nominal, w)
+        W = weight_on(self.weight, w, "weight")
+        ring = np.exp(1j * np.linspace(0, 2 * np.pi, n, endpoint=False))
+        r = W[:, None] * ring[None, :]
+        disk = p0[:, None] + (r if self.kind == "additive" else p0[:, None] * r)
+        if self.kind == "multiplicative" and np.any(W >= 1):
+            i = int(np.argmax(W >= 1))
+            raise ValueError(f"multiplicative weight |W| = {W[i]:g} ≥ 1 at ω = {w[i]:g} rad/s: the disk "
+                             "contains P = 0 and the phase of the plant is unknown there")
+        if self.kind == "additive" and np.any(W >= np.abs(p0)):
+            i = int(np.argmax(W >= np.abs(p0)))
+            raise ValueError(f"additive weight |W| = {W[i]:g} ≥ |P0| at ω = {w[i]:g} rad/s: the disk "
+                             "contains P = 0")
+        pts = np.hstack([p0[:, None], disk])
+        return Template(w, pts, 0, None, phase_deg(self.nominal, w))

@@ -1,0 +1,177 @@
+"""QFT bounds against brute force: every template point evaluated at each nominal-loop value."""
+import control
+import numpy as np
+import pytest
+
+from qftedu import Template, UncertainPlant, bounds, specs
+
+s = control.tf("s")
+W_DESIGN = np.array([0.1, 0.5, 1, 2, 5, 10, 15, 100])
+T_U = 0.6584 * (s + 30) / (s ** 2 + 4 * s + 19.752)
+T_L = 120 / ((s + 3) * (s + 4) * (s + 10))
+
+
+def horowitz_template(n=4):
+    plant = UncertainPlant(lambda s, k, a: k * a / (s * (s + a)), k=(1, 10), a=(1, 10))
+    return plant.template(W_DESIGN, "edges", n=n)
+
+
+def acc_template():
+    """ACC benchmark k/(s²(s² + 2k)): near 1–2 rad/s its template comes in pieces."""
+    plant = UncertainPlant(lambda s, k: k / (s ** 2 * (s ** 2 + 2 * k)), nominal={"k": 1.0}, k=(0.5, 2.0))
+    return plant.template(np.array([0.5, 1.2, 1.6, 3.0]), "grid", n=60)
+
+
+def closed_loop(kind, L, p, p0, L0):
+    return {"margin": np.abs(L / (1 + L)), "sensitivity": np.abs(1 / (1 + L)),
+            "input disturbance": np.abs(p / (1 + L)), "control effort": np.abs(L0 / p0 / (1 + L))}[kind]
+
+
+def brute(kind, tpl, i, L0, W):
+    """Does L0 meet the spec for every template point? Direct evaluation, independent of bounds.py."""
+    p = tpl.points[i][None, :]
+    p0 = tpl.nominal_values[i]
+    L = L0[:, None] * p / p0
+    return np.all(closed_loop(kind, L, p, p0, L0[:, None]) <= W, axis=1)
+
+
+def random_L0(rng, n, on_grid):
+    ph = rng.uniform(-360, 0, n)
+    if on_grid:
+        ph = np.round(ph)
+    return 10 ** (rng.uniform(-50, 60, n) / 20) * np.exp(1j * np.radians(ph))
+
+
+def agree_away_from_edges(b, tpl, truth, rng, n=2000):
+    """satisfied() equals the brute-force truth wherever the truth does not change within ±0.02 dB."""
+    checked = 0
+    for i in range(len(b.w)):
+        for on_grid in (True, False):
+            L0 = random_L0(rng, n, on_grid)
+            t = truth(i, L0)
+            firm = (t == truth(i, L0 * 10 ** (0.02 / 20))) & (t == truth(i, L0 * 10 ** (-0.02 / 20)))
+            rows = np.ones((len(b.w), n), dtype=complex)
+            rows[i] = L0
+            got = b.satisfied(rows)[i]
+            assert np.array_equal(got[firm], t[firm]), (b.kind, b.w[i], on_grid)
+            checked += firm.sum()
+    return checked
+
+
+@pytest.mark.parametrize("kind, make, W", [
+    ("margin", bounds.margin, 1.2),
+    ("margin", bounds.margin, 0.9),
+    ("sensitivity", bounds.sensitivity, 0.5),
+    ("sensitivity", bounds.sensitivity, 2.0),
+    ("input disturbance", bounds.input_disturbance, 0.05),
+    ("control effort", bounds.control_effort, 3.0),
+])
+@pytest.mark.parametrize("which", ["horowitz", "acc"])
+def test_point_bounds_against_brute_force(kind, make, W, which):
+    tpl = horowitz_template() if which == "horowitz" else acc_template()
+    b = make(tpl, W)
+    rng = np.random.default_rng(1)
+    assert agree_away_from_edges(b, tpl, lambda i, L0: brute(kind, tpl, i, L0, W), rng) > 10000
+
+
+def test_acc_template_in_pieces_gives_several_bands():
+    tpl = acc_template()
+    b = bounds.margin(tpl, 1.2)
+    i = int(np.flatnonzero(np.isclose(b.w, 1.6))[0])
+    bands = np.sum(~np.isnan(b.lo[i]), axis=1)
+    assert bands.max() >= 2  # several forbidden bands at one phase
+    # the template really is in two pieces there: phases near 0° and near 180° relative
+    rel = np.abs(tpl.relative_phase_deg[i])
+    assert np.any(rel < 10) and np.any(rel > 170)
+
+
+def test_weights_as_arrays_and_transfer_functions():
+    tpl = horowitz_template()
+    W_tf = specs.sensitivity_weight(-20, 6, 2.0)
+    W_arr = specs.weight_on(W_tf, tpl.w)
+    a, b = bounds.sensitivity(tpl, W_tf), bounds.sensitivity(tpl, W_arr)
+    for i in range(len(tpl.w)):
+        np.testing.assert_array_equal(np.isnan(a.lo[i]), np.isnan(b.lo[i]))
+    rng = np.random.default_rng(3)
+    assert agree_away_from_edges(a, tpl, lambda i, L0: brute("sensitivity", tpl, i, L0, W_arr[i]), rng) > 5000
+
+
+def spread_truth(tpl, delta):
+    def truth(i, L0):
+        L = L0[:, None] * tpl.points[i][None, :] / tpl.nominal_values[i]
+        T = 20 * np.log10(np.abs(L / (1 + L)))
+        return T.max(axis=1) - T.min(axis=1) <= delta[i]
+    return truth
+
+
+def test_tracking_against_brute_force():
+    tpl = horowitz_template().at(W_DESIGN <= 10)
+    b = bounds.tracking(tpl, T_U, T_L)
+    delta = specs.allowed_spread_db(T_U, T_L, tpl.w)
+    np.testing.assert_allclose(delta[1:], [0.26, 1.03, 3.72, 10.55, 9.76], atol=0.005)  # the reference spreads
+    rng = np.random.default_rng(5)
+    assert agree_away_from_edges(b, tpl, spread_truth(tpl, delta), rng) > 10000
+
+
+def test_tracking_on_a_large_template_uses_the_outline():
+    plant = UncertainPlant(lambda s, k, a: k * a / (s * (s + a)), k=(1, 10), a=(1, 10))
+    tpl = plant.template([1.0, 2.0, 5.0], "random", n=2000)
+    b = bounds.tracking(tpl, T_U, T_L)
+    delta = specs.allowed_spread_db(T_U, T_L, tpl.w)
+    rng = np.random.default_rng(6)
+    # the outline reduction is exact up to its raster: compare away from edges by 0.1 dB
+    truth = spread_truth(tpl, delta)
+    for i in range(3):
+        L0 = random_L0(rng, 1500, True)
+        t = truth(i, L0)
+        firm = (t == truth(i, L0 * 10 ** (0.1 / 20))) & (t == truth(i, L0 * 10 ** (-0.1 / 20)))
+        rows = np.ones((3, 1500), dtype=complex)
+        rows[i] = L0
+        assert np.array_equal(b.satisfied(rows)[i][firm], t[firm])
+
+
+def test_bisection_agrees_with_exact_where_single_valued():
+    tpl = horowitz_template().at(W_DESIGN <= 10)
+    exact = bounds.tracking(tpl, T_U, T_L)
+    bis = bounds.tracking_bisection(tpl, T_U, T_L)
+    for i in range(len(tpl.w)):
+        single = np.sum(~np.isnan(exact.lo[i]), axis=1) == 1
+        diff = np.abs(exact.stay_above_db(i)[single] - bis[i][single])
+        assert single.mean() > 0.85 and np.nanmax(diff) < 0.01
+
+
+def test_u_contour_is_the_stretched_m_contour():
+    plant = UncertainPlant(lambda s, k, a: k * a / (s * (s + a)), k=(1, 10), a=(1, 10))
+    u = bounds.u_contour(1.2, plant=plant)
+    assert u.delta_db == pytest.approx(40.0, abs=1e-3)
+    j = int(np.flatnonzero(u.phases == -180)[0])
+    assert u.hi[0][j, 0] == pytest.approx(15.563, abs=1e-3)        # top of the 1.2 M-contour
+    assert u.lo[0][j, 0] == pytest.approx(-5.265 - 40.0, abs=0.01)  # bottom stretched by 40 dB
+    u2 = bounds.u_contour(1.2, delta_db=40.0)
+    np.testing.assert_allclose(u2.hi[0], u.hi[0], atol=1e-6)
+
+
+def test_combine_is_the_intersection_of_specs():
+    tpl = horowitz_template()
+    m = bounds.margin(tpl, 1.2)
+    t = bounds.tracking(tpl.at(W_DESIGN <= 10), T_U, T_L)
+    c = bounds.combine(m, t)
+    np.testing.assert_array_equal(c.w, W_DESIGN)
+    rng = np.random.default_rng(9)
+    L0 = np.stack([random_L0(rng, 500, False) for _ in W_DESIGN])
+    got = c.satisfied(L0)
+    want = m.satisfied(L0)
+    want[W_DESIGN <= 10] &= t.satisfied(L0[W_DESIGN <= 10])
+    np.testing.assert_array_equal(got, want)
+
+
+def test_errors_name_the_problem():
+    tpl = horowitz_template()
+    with pytest.raises(ValueError, match="below the lower bound at ω = "):
+        bounds.tracking(tpl.at(W_DESIGN <= 10), T_L * 0.5, T_L)
+    with pytest.raises(ValueError, match="positive linear magnitude"):
+        bounds.margin(tpl, -1.2)
+    with pytest.raises(ValueError, match="one row per design frequency"):
+        bounds.margin(tpl, 1.2).satisfied(np.ones(3))
+    with pytest.raises(bounds.InfeasibleSpecError, match="ω = "):
+        bounds.sensitivity(tpl, 1e-12)  # |S| ≤ −240 dB needs more than 200 dB of loop gain
