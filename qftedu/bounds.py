@@ -247,6 +247,22 @@ class BoundSet:
         return lines
 
 
+def _critical_fill(tpl: Template, i: int, phases):
+    """Forbidden |L0| intervals (dB, shape (n_phi, cells)) where the filled template, placed at L0,
+    covers the critical point −1 (every closed-loop quantity is unbounded there). Used with the
+    outline reduction, whose points alone cannot see an enclosed critical point."""
+    filled, xe, ye, _, _ = tpl.raster(i)
+    x_star = np.mod(-phases, 360.0) - 180.0        # arg(P/P0) that puts L = L0·P/P0 on −180°
+    col = np.clip(np.searchsorted(xe, x_star, side="right") - 1, 0, filled.shape[0] - 1)
+    cover = filled[col] & ((x_star >= xe[0]) & (x_star <= xe[-1]))[:, None]
+    return np.where(cover, -ye[1:], np.nan), np.where(cover, -ye[:-1], np.nan)
+
+
+def _reduced(tpl: Template, max_points: int):
+    """The template's outline if it has more than ``max_points`` points, else None."""
+    return tpl.boundary() if tpl.n > max_points else None
+
+
 # ----------------------------------------------------------------------------------------------
 # constructors
 
@@ -266,23 +282,35 @@ def _check_feasible(kind, w, lo, hi):
                 f"±{FEASIBLE_DB:g} dB meets it (the spec is tighter than the template allows)")
 
 
-def _point_bound(kind, tpl, W, coeffs, closed_loop, phases, weight_name="W"):
+def _point_bound(kind, tpl, W, coeffs, closed_loop, phases, weight_name="W", max_points=None):
     """Bounds of a per-point quadratic spec. coeffs(Wi, |p|) -> (a, b, c) arrays over points;
-    closed_loop(L, p, p0, L0) -> the closed-loop quantity compared with W."""
+    closed_loop(L, p, p0, L0) -> the closed-loop quantity compared with W. With ``max_points``, a
+    larger template is reduced to its outline plus the critical fill (exact for specs whose
+    forbidden region in the L-plane is connected and contains −1: margin and sensitivity)."""
     tpl = _template(tpl)
     Wv = weight_on(W, tpl.w, weight_name)
     phases = PHASES if phases is None else np.asarray(phases, dtype=float)
-    rel_phase = np.radians(tpl.relative_phase_deg)   # θ − θ0
-    rel_db = tpl.mag_db - tpl.mag_db[:, [tpl.nominal]]  # |p|/|p0| in dB
+    red = _reduced(tpl, max_points) if max_points else None
+    work = tpl if red is None else red
+    rel_phase = np.radians(work.relative_phase_deg)   # θ − θ0
+    rel_db = work.mag_db - work.mag_db[:, [work.nominal]]  # |p|/|p0| in dB
     lo_all, hi_all = [], []
     phi0 = np.radians(phases)[:, None]
-    for i in range(tpl.w.size):
-        a, b, c = coeffs(Wv[i], np.abs(tpl.points[i]))
+    for i in range(work.w.size):
+        a, b, c = coeffs(Wv[i], np.abs(work.points[i]))
         cos_phi = np.cos(phi0 + rel_phase[i][None, :])
         lo1, hi1, lo2, hi2 = _forbidden(a, b, c, cos_phi, rel_db[i][None, :])
-        s, e = _union(np.hstack([lo1, lo2]), np.hstack([hi1, hi2]))
-        lo_all.append(s)
-        hi_all.append(e)
+        los, his = [lo1], [hi1]
+        if not np.all(np.isnan(lo2)):
+            los.append(lo2)
+            his.append(hi2)
+        if red is not None:
+            flo, fhi = _critical_fill(tpl, i, phases)
+            los.append(flo)
+            his.append(fhi)
+        s_, e_ = _union(np.hstack(los), np.hstack(his))
+        lo_all.append(s_)
+        hi_all.append(e_)
 
     def direct(i, L0):
         p = tpl.points[i][None, :]
@@ -294,20 +322,24 @@ def _point_bound(kind, tpl, W, coeffs, closed_loop, phases, weight_name="W"):
     return BoundSet(kind, tpl.w, phases, lo_all, hi_all, direct, tpl, Wv)
 
 
-def margin(tpl, M, phases=None) -> BoundSet:
-    """Robust margin |L/(1+L)| ≤ M for every plant (M linear: number, array over tpl.w, or TF)."""
+def margin(tpl, M, phases=None, max_points: int = 400) -> BoundSet:
+    """Robust margin |L/(1+L)| ≤ M for every plant (M linear: number, array over tpl.w, or TF).
+
+    Templates of more than ``max_points`` points are reduced to their outline (exact up to the
+    outline raster, see :meth:`~qftedu.Template.boundary`) plus the critical fill."""
     return _point_bound(
         "margin", tpl, M,
         lambda W, p: (W * W - 1.0, 2.0 * W * W, W * W),
-        lambda L, p, p0, L0: np.abs(L / (1 + L)), phases, "M")
+        lambda L, p, p0, L0: np.abs(L / (1 + L)), phases, "M", max_points)
 
 
-def sensitivity(tpl, W, phases=None) -> BoundSet:
-    """Output-disturbance rejection (sensitivity) |1/(1+L)| ≤ W for every plant."""
+def sensitivity(tpl, W, phases=None, max_points: int = 400) -> BoundSet:
+    """Output-disturbance rejection (sensitivity) |1/(1+L)| ≤ W for every plant (large templates
+    reduced as in :func:`margin`)."""
     return _point_bound(
         "sensitivity", tpl, W,
         lambda W, p: (np.ones_like(p), 2.0 * np.ones_like(p), np.full_like(p, 1.0 - 1.0 / (W * W))),
-        lambda L, p, p0, L0: np.abs(1 / (1 + L)), phases)
+        lambda L, p, p0, L0: np.abs(1 / (1 + L)), phases, "W", max_points)
 
 
 def input_disturbance(tpl, W, phases=None) -> BoundSet:
@@ -365,19 +397,24 @@ def tracking(tpl, upper, lower, phases=None, max_points: int = 200, scan_step_db
     template points with a giving the largest and b the smallest |T| at some gain: a scan of the
     gain in ``scan_step_db`` steps finds these "owners" at each phase (and its neighbours), so the cost is
     O(n·scan + owners²) rather than O(n²). A template of more than ``max_points`` points is first
-    reduced to its outline (:meth:`~qftedu.Template.boundary`): by the maximum modulus principle the
-    largest and smallest |T| over a simply connected template lie on its boundary.
+    reduced to its outline (:meth:`~qftedu.Template.boundary`): by the maximum (and minimum) modulus
+    principle the largest and smallest |T| over a simply connected template lie on its boundary,
+    unless the template covers the critical point, which the critical fill forbids.
     """
     tpl = _template(tpl)
     delta = allowed_spread_db(upper, lower, tpl.w)
-    work = tpl.boundary() if tpl.n > max_points else tpl
+    red = _reduced(tpl, max_points)
+    work = tpl if red is None else red
     phases = PHASES if phases is None else np.asarray(phases, dtype=float)
     scan = np.arange(-80.0, 120.0 + scan_step_db, scan_step_db)
     lo_all, hi_all = [], []
     for i in range(work.w.size):
         d2 = 10 ** (delta[i] / 10.0)  # d²
         ratio = np.unique(work.points[i]) / work.nominal_values[i]
-        amax, amin = _owners(ratio, phases, scan)
+        if ratio.size <= 40:  # small template: every point may own the max or the min
+            amax = amin = np.broadcast_to(np.arange(ratio.size), (phases.size, ratio.size))
+        else:
+            amax, amin = _owners(ratio, phases, scan)
         ka, kb = amax.shape[1], amin.shape[1]
         ia = np.repeat(amax, kb, axis=1)        # (n_phi, ka·kb)
         ib = np.tile(amin, (1, ka))
@@ -389,7 +426,12 @@ def tracking(tpl, upper, lower, phases=None, max_points: int = 200, scan_step_db
         B = 2.0 * ra * rb * (ra * np.cos(phi0 + tb) - d2 * rb * np.cos(phi0 + ta))
         C = ra * ra - d2 * rb * rb
         lo1, hi1, lo2, hi2 = _forbidden(-A, -1.0, -C, B, 0.0)
-        s_, e_ = _union(np.hstack([lo1, lo2]), np.hstack([hi1, hi2]))
+        los, his = [lo1, lo2], [hi1, hi2]
+        if red is not None:
+            flo, fhi = _critical_fill(tpl, i, phases)
+            los.append(flo)
+            his.append(fhi)
+        s_, e_ = _union(np.hstack(los), np.hstack(his))
         lo_all.append(s_)
         hi_all.append(e_)
 

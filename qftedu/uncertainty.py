@@ -149,21 +149,38 @@ class Template:
             out[i] = np.concatenate([[self.nominal_values[i]], vals])
         return Template(self.w, out, 0, None, self.nominal_phase_deg)
 
+    def _cells(self, cells):
+        return int(np.clip(np.sqrt(self.n / 4.0), 8, 64)) if cells is None else int(cells)
+
+    def raster(self, i: int, cells: int | None = None):
+        """The template at frequency index ``i`` as a filled raster in relative Nichols coordinates.
+
+        Returns ``(filled, x_edges, y_edges, cx, cy)``: ``filled[a, b]`` is True where cell (a, b)
+        (phase a, magnitude b) holds a point or is enclosed by occupied cells; the edges are the
+        cell boundaries in degrees (arg P/P0) and dB (|P|/|P0|); cx, cy the cell of each point.
+        Default size: about four points per cell, 8 to 64 cells a side.
+        """
+        cells = self._cells(cells)
+        x = self.relative_phase_deg[i]
+        y = self.mag_db[i] - self.mag_db[i, self.nominal]
+        cx, x_edges = _bins(x, cells)
+        cy, y_edges = _bins(y, cells)
+        occ = np.zeros((cells + 2, cells + 2), dtype=bool)
+        occ[cx + 1, cy + 1] = True
+        filled = ndimage.binary_fill_holes(occ)[1:-1, 1:-1]
+        return filled, x_edges, y_edges, cx, cy
+
     def boundary_indices(self, cells: int | None = None) -> list:
         """Per frequency, the columns on the template's outline (see :meth:`boundary`)."""
-        if cells is None:  # about four points per raster cell
-            cells = int(np.clip(np.sqrt(self.n / 4.0), 8, 64))
+        cells = self._cells(cells)
         keep = []
         for i in range(self.w.size):
             if self.n <= 4 * cells:
                 keep.append(np.arange(self.n))
                 continue
-            cx = _bins(self.relative_phase_deg[i], cells)
-            cy = _bins(self.mag_db[i], cells)
-            occ = np.zeros((cells + 2, cells + 2), dtype=bool)
-            occ[cx + 1, cy + 1] = True
-            filled = ndimage.binary_fill_holes(occ)
-            interior = ndimage.binary_erosion(filled, structure=np.ones((3, 3), dtype=bool))
+            filled, _, _, cx, cy = self.raster(i, cells)
+            padded = np.pad(filled, 1)
+            interior = ndimage.binary_erosion(padded, structure=np.ones((3, 3), dtype=bool))
             keep.append(np.flatnonzero(~interior[cx + 1, cy + 1]))
         return keep
 
@@ -213,11 +230,12 @@ class Template:
         return self._with_columns(self.boundary_indices(cells))
 
 
-def _bins(x: np.ndarray, cells: int) -> np.ndarray:
-    span = np.ptp(x)
+def _bins(x: np.ndarray, cells: int):
+    """Cell index of each value on ``cells`` equal cells spanning x, and the cell edges."""
+    lo, span = x.min(), np.ptp(x)
     if span == 0:
-        return np.zeros(x.size, dtype=int)
-    return np.minimum((x - x.min()) / span * cells, cells - 1).astype(int)
+        return np.zeros(x.size, dtype=int), lo + np.linspace(-0.5, 0.5, cells + 1) * 1e-9
+    return np.minimum((x - lo) / span * cells, cells - 1).astype(int), lo + np.linspace(0, span, cells + 1)
 
 
 class UncertainPlant:
@@ -475,7 +493,9 @@ class DiskUncertainty:
         as_siso(nominal, "nominal")
         self.nominal, self.weight, self.kind = nominal, weight, kind
 
-    def template(self, w, n: int = 64) -> Template:
+    def template(self, w, n: int = 64, rings: int = 4) -> Template:
+        """Sample each disk on ``rings`` concentric circles of n points (radius |W|·k/rings) and its
+        centre: the interior matters, since a disk may cover the critical point."""
         from .specs import weight_on
 
         w = _check_frequencies(w)
@@ -484,7 +504,8 @@ class DiskUncertainty:
         p0 = frequency_response(self.nominal, w)
         W = weight_on(self.weight, w, "weight")
         ring = np.exp(1j * np.linspace(0, 2 * np.pi, n, endpoint=False))
-        r = W[:, None] * ring[None, :]
+        radii = np.arange(1, rings + 1) / rings
+        r = W[:, None] * (radii[:, None] * ring[None, :]).ravel()[None, :]
         disk = p0[:, None] + (r if self.kind == "additive" else p0[:, None] * r)
         if self.kind == "multiplicative" and np.any(W >= 1):
             i = int(np.argmax(W >= 1))

@@ -175,3 +175,31 @@ def test_errors_name_the_problem():
         bounds.margin(tpl, 1.2).satisfied(np.ones(3))
     with pytest.raises(bounds.InfeasibleSpecError, match="ω = "):
         bounds.sensitivity(tpl, 1e-12)  # |S| ≤ −240 dB needs more than 200 dB of loop gain
+
+
+def test_large_templates_are_reduced_exactly():
+    """A 3000-point template: margin and sensitivity from the outline plus the critical fill agree
+    with brute force over all 3000 points, including where the template covers −1."""
+    plant = UncertainPlant(lambda s, k, a: k * a / (s * (s + a)), k=(1, 10), a=(1, 10))
+    tpl = plant.template([0.5, 2.0, 10.0], "random", n=3000)
+    rng = np.random.default_rng(11)
+    for kind, make, W in [("margin", bounds.margin, 1.2), ("sensitivity", bounds.sensitivity, 0.7)]:
+        b = make(tpl, W)
+        truth = lambda i, L0: brute(kind, tpl, i, L0, W)  # noqa: E731
+        for i in range(3):
+            L0 = random_L0(rng, 3000, True)
+            t = truth(i, L0)
+            firm = (t == truth(i, L0 * 10 ** (0.1 / 20))) & (t == truth(i, L0 * 10 ** (-0.1 / 20)))
+            rows = np.ones((3, 3000), dtype=complex)
+            rows[i] = L0
+            assert np.array_equal(b.satisfied(rows)[i][firm], t[firm]), (kind, i)
+
+
+def test_critical_fill_for_a_template_around_the_critical_point():
+    """A disk template (multiplicative uncertainty 0.9) around P0: where the disk covers −1 only
+    interior points reach it, so the outline reduction needs the critical fill."""
+    from qftedu import DiskUncertainty
+    tpl = DiskUncertainty(1 / (s + 1), 0.9).template([1.0], n=120, rings=10)
+    b = bounds.margin(tpl, 1.2, max_points=100)  # force the outline reduction
+    rng = np.random.default_rng(12)
+    assert agree_away_from_edges(b, tpl, lambda i, L0: brute("margin", tpl, i, L0, 1.2), rng, n=4000) > 5000

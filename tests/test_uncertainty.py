@@ -127,8 +127,9 @@ def test_disk_uncertainty():
     s = control.tf("s")
     P0 = 1 / (s + 1)
     d = DiskUncertainty(P0, 0.3, "multiplicative")
-    tpl = d.template([1.0, 10.0], n=32)
+    tpl = d.template([1.0, 10.0], n=32, rings=3)
     rel = np.abs(tpl.points[:, 1:] / tpl.nominal_values[:, None] - 1)
-    np.testing.assert_allclose(rel, 0.3)
+    assert tpl.n == 1 + 3 * 32
+    np.testing.assert_allclose(np.unique(np.round(rel, 12)), [0.1, 0.2, 0.3])
     with pytest.raises(ValueError, match="contains P = 0"):
         DiskUncertainty(P0, 1.5).template([1.0])
