@@ -366,17 +366,25 @@ def _spread_db(L):
 def _owners(ratio, phases, scan_db):
     """Per phase, the template columns that give the largest or the smallest |T| at some gain of
     a scan: the only points a tracking spread can come from. Returns (max_owners, min_owners),
-    arrays (n_phi, k) of column indices padded by repeats."""
-    mags = 10 ** (scan_db / 20.0)
+    arrays (n_phi, k) of column indices padded by repeats.
+
+    With x = |L| and c = cos(arg L), |T|² = x²/(1 + 2xc + x²) is largest where u(u + 2c) is
+    smallest, u = 1/x: real arithmetic on (phases × points) per scanned gain. The scan covers the
+    gains at which some template point's loop lies within ±40 dB (elsewhere |T| ≈ |L| or ≈ 1 and the
+    owners no longer change), plus one gain beyond each end.
+    """
+    rho = np.abs(ratio)
+    c = np.cos(np.radians(phases)[:, None] + np.angle(ratio)[None, :])
+    rel = 20 * np.log10(rho)
+    inner = scan_db[(scan_db >= -40 - rel.max()) & (scan_db <= 40 - rel.min())]
+    gains = np.unique(np.concatenate([[scan_db[0], scan_db[-1]], inner]))
     amax, amin = [], []
-    chunk = max(1, int(1.5e6 // max(1, mags.size * ratio.size)))
-    for j in range(0, phases.size, chunk):
-        unit = np.exp(1j * np.radians(phases[j:j + chunk]))
-        L = mags[None, :, None] * unit[:, None, None] * ratio[None, None, :]
-        T = np.abs(L / (1 + L))
-        amax.append(T.argmax(axis=2))
-        amin.append(T.argmin(axis=2))
-    amax, amin = np.vstack(amax), np.vstack(amin)
+    for m in gains:
+        u = 1.0 / (10 ** (m / 20.0) * rho)
+        f = u * (u + 2.0 * c)
+        amax.append(f.argmin(axis=1))
+        amin.append(f.argmax(axis=1))
+    amax, amin = np.stack(amax, axis=1), np.stack(amin, axis=1)
 
     def padded(a):
         # owners change quickly near the critical point: take each phase's and its neighbours'
