@@ -166,6 +166,18 @@ class BoundSet:
     def __repr__(self):
         return f"BoundSet({self.kind}, {self.w.size} frequencies, {self.phases.size} phases)"
 
+    def at(self, i) -> "BoundSet":
+        """The bounds at the frequencies selected by index, slice or boolean mask ``i``."""
+        idx = np.atleast_1d(np.arange(self.w.size)[i])
+        parent = self
+
+        def direct(j, L0):
+            return parent._direct(int(idx[j]), L0)
+
+        out = BoundSet(self.kind, self.w[idx], self.phases, [self.lo[j] for j in idx],
+                       [self.hi[j] for j in idx], direct, self.template, self.spec)
+        return out
+
     # ---- queries --------------------------------------------------------------------------
     def _index(self, omega) -> int:
         i = np.flatnonzero(np.isclose(self.w, omega, rtol=1e-9))

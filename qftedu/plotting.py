@@ -115,7 +115,7 @@ def plot_loop(ax, L, w=None, markers=(), color="C0", label="L(jω)", **style):
         mp, mm = nichols.nichols_coordinates(L, np.asarray(markers, dtype=float))
         dots = NicholsLine(ax, mp, mm, color=color, marker="o", ls="none", ms=5)
         for wk, p, m in zip(markers, mp, mm):
-            ax.annotate(f"{wk:.3g}", (p, m), textcoords="offset points", xytext=(4, 4),
+            ax.annotate(f"{wk:.4g}", (p, m), textcoords="offset points", xytext=(4, 4),
                         fontsize=8, color=color)
     return curve, dots
 

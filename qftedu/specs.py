@@ -90,7 +90,9 @@ def tracking_models(overshoot_pct: float, rise_time: float, settling_time: float
     B_U, B_L : control.TransferFunction
         B_U(s) = (ω_n²/z)(s + z)/(s² + 2ζω_n s + ω_n²) with overshoot and rise time as asked;
         B_L(s) = ω_l² p/((s + ω_l)²(s + p)), critically damped, settling in ``settling_time``.
-        Both have DC gain 1.
+        Both have DC gain 1. B_U is fitted to the overshoot and the rise time only: its own
+        settling time follows from them (check it with ``control.step_info``), so ask for a rise
+        time short enough that the fastest allowed response also settles in time.
     """
     if not overshoot_pct > 0:
         raise ValueError(f"overshoot_pct must be positive (percent), got {overshoot_pct}")

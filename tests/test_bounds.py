@@ -203,3 +203,15 @@ def test_critical_fill_for_a_template_around_the_critical_point():
     b = bounds.margin(tpl, 1.2, max_points=100)  # force the outline reduction
     rng = np.random.default_rng(12)
     assert agree_away_from_edges(b, tpl, lambda i, L0: brute("margin", tpl, i, L0, 1.2), rng, n=4000) > 5000
+
+
+def test_bound_set_at_selects_frequencies():
+    tpl = horowitz_template()
+    m = bounds.margin(tpl, 1.2)
+    sub = m.at([2, 7])
+    np.testing.assert_array_equal(sub.w, W_DESIGN[[2, 7]])
+    rng = np.random.default_rng(4)
+    L0 = np.stack([random_L0(rng, 300, False), random_L0(rng, 300, True)])
+    full = np.ones((len(W_DESIGN), 300), dtype=complex)
+    full[[2, 7]] = L0
+    np.testing.assert_array_equal(sub.satisfied(L0), m.satisfied(full)[[2, 7]])
