@@ -47,9 +47,13 @@ class Template:
     nominal_phase_deg : array (n_w,), optional
         Continuous phase of the nominal plant (degrees). Without it the phase is unwrapped along
         the frequencies, which needs design frequencies close enough for < 180° steps.
+    relative_phase_deg : array (n_w, n), optional
+        arg(P/P0) in degrees, continuous over the family (it may exceed ±180° for a template that
+        wraps around). Without it the principal value in (−180°, 180°] is used.
+        :meth:`UncertainPlant.template` computes it by following every plant from low frequency.
     """
 
-    def __init__(self, w, points, nominal=0, params=None, nominal_phase_deg=None):
+    def __init__(self, w, points, nominal=0, params=None, nominal_phase_deg=None, relative_phase_deg=None):
         self.w = _check_frequencies(w)
         pts = np.asarray(points, dtype=complex)
         if pts.ndim == 1:
@@ -73,6 +77,16 @@ class Template:
         if nominal_phase_deg is None:
             nominal_phase_deg = np.degrees(np.unwrap(np.angle(p0)))
         self.nominal_phase_deg = np.asarray(nominal_phase_deg, dtype=float)
+        if relative_phase_deg is not None:
+            rel = np.asarray(relative_phase_deg, dtype=float)
+            if rel.shape != pts.shape:
+                raise ValueError(f"relative_phase_deg must have the shape of points {pts.shape}, got {rel.shape}")
+            principal = np.angle(pts / p0[:, None], deg=True)
+            off = (rel - principal) / 360.0
+            if np.any(np.abs(off - np.rint(off)) > 1e-6):
+                raise ValueError("relative_phase_deg must equal arg(P/P0) modulo 360°")
+            rel = principal + 360.0 * np.rint(off)
+        self._rel = rel if relative_phase_deg is not None else None
 
     @property
     def n(self) -> int:
@@ -91,7 +105,10 @@ class Template:
 
     @property
     def relative_phase_deg(self) -> np.ndarray:
-        """arg(P/P0) in degrees, in (−180°, 180°], shape (n_w, n)."""
+        """arg(P/P0) in degrees, shape (n_w, n): continuous over the family when the template was
+        built with it (see the constructor), else the principal value in (−180°, 180°]."""
+        if self._rel is not None:
+            return self._rel
         return np.angle(self.points / self.nominal_values[:, None], deg=True)
 
     @property
@@ -103,17 +120,20 @@ class Template:
         """The template at the frequencies selected by index/slice/mask ``i``."""
         idx = np.atleast_1d(np.arange(self.w.size)[i])
         params = None if self.params is None else self.params
-        return Template(self.w[idx], self.points[idx], self.nominal, params, self.nominal_phase_deg[idx])
+        rel = None if self._rel is None else self._rel[idx]
+        return Template(self.w[idx], self.points[idx], self.nominal, params, self.nominal_phase_deg[idx], rel)
 
     def _with_columns(self, cols_per_freq) -> "Template":
         """A template keeping, at each frequency, the given columns (nominal first, padded by repeats)."""
         width = max(len(c) for c in cols_per_freq)
         pts = np.empty((self.w.size, width + 1), dtype=complex)
+        rel = np.empty(pts.shape)
         for i, cols in enumerate(cols_per_freq):
             cols = np.asarray(cols, dtype=int)
             row = np.concatenate([[self.nominal], cols, np.full(width - len(cols), cols[0] if len(cols) else self.nominal)])
             pts[i] = self.points[i, row]
-        return Template(self.w, pts, 0, None, self.nominal_phase_deg)
+            rel[i] = self.relative_phase_deg[i, row]
+        return Template(self.w, pts, 0, None, self.nominal_phase_deg, rel)
 
     def convex_hull(self, densify_db: float | None = 0.5) -> "Template":
         """The convex hull of each frequency's template in Nichols coordinates (phase, dB).
@@ -143,11 +163,13 @@ class Template:
             rows[i] = v
         width = max(len(v) for v in rows)
         out = np.empty((self.w.size, width + 1), dtype=complex)
+        rel = np.zeros(out.shape)
         for i, v in enumerate(rows):
             v = np.concatenate([v, np.repeat(v[:1], width - len(v), axis=0)])
             vals = 10 ** (v[:, 1] / 20) * np.exp(1j * np.radians(v[:, 0])) * self.nominal_values[i] / abs(self.nominal_values[i])
             out[i] = np.concatenate([[self.nominal_values[i]], vals])
-        return Template(self.w, out, 0, None, self.nominal_phase_deg)
+            rel[i, 1:] = v[:, 0]
+        return Template(self.w, out, 0, None, self.nominal_phase_deg, rel)
 
     def _cells(self, cells):
         return int(np.clip(np.sqrt(self.n / 4.0), 8, 64)) if cells is None else int(cells)
@@ -423,7 +445,26 @@ class UncertainPlant:
             ph = phase_deg(self.tf(), w)
         except ValueError:
             ph = None
-        return Template(w, pts, 0, params, ph)
+        return Template(w, pts, 0, params, ph, self._relative_phase(w, params))
+
+    def _relative_phase(self, w, params, per_decade: int = 100) -> np.ndarray:
+        """arg(P/P0) in degrees, continuous over the family: each plant's phase is followed on a
+        dense log grid from 1000× below the lowest design frequency (where the plants of one family
+        share their phase) and taken relative to the nominal's."""
+        lo, hi = np.log10(w.min()) - 3.0, np.log10(w.max())
+        grid = np.unique(np.concatenate([np.logspace(lo, hi, int((hi - lo) * per_decade) + 2), w]))
+        at = np.searchsorted(grid, w)
+        n = len(next(iter(params.values()))) if params else 1
+        rel = np.empty((w.size, n))
+        step = max(1, int(2e6 // grid.size))
+        for j in range(0, n, step):
+            sub = {k: np.asarray(v)[j:j + step] for k, v in params.items()}
+            P = self.response(grid, sub)
+            P0 = self.response(grid, {})[:, :1]
+            ph = np.unwrap(np.angle(P / P0), axis=0)
+            ph -= 2 * np.pi * np.rint(ph[:1] / (2 * np.pi))  # the plants agree far below ω
+            rel[:, j:j + step] = np.degrees(ph[at])
+        return rel
 
     def boundary_template(self, w, seed: int = 0, iterations: int = 12, n_seed: int = 200) -> Template:
         """A template of the outline of the family, found without gridding all parameters.

@@ -133,3 +133,14 @@ def test_disk_uncertainty():
     np.testing.assert_allclose(np.unique(np.round(rel, 12)), [0.1, 0.2, 0.3])
     with pytest.raises(ValueError, match="contains P = 0"):
         DiskUncertainty(P0, 1.5).template([1.0])
+
+
+def test_template_phase_is_continuous_beyond_180_degrees():
+    """A double resonance moved across the frequency: plants differ from the nominal by > 180°."""
+    plant = UncertainPlant(lambda s, c: 1 / ((s / c) ** 2 + 0.1 * s / c + 1) ** 2, nominal=dict(c=2), c=(0.5, 2))
+    tpl = plant.template([1.0], "grid", n=5)
+    # exact continuous phase of each plant from its own factors
+    from qftedu.systems import phase_deg
+    exact = [phase_deg(plant.tf(c=c), np.array([1.0]))[0] for c in tpl.params["c"]]
+    np.testing.assert_allclose(tpl.phase_deg[0], exact, atol=1e-6)
+    assert tpl.phase_deg[0].min() < -350
