@@ -232,30 +232,37 @@ class BoundSet:
         return np.where(from_zero.any(axis=1), np.where(from_zero, hi, -np.inf).max(axis=1), np.nan)
 
     # ---- drawing --------------------------------------------------------------------------
+    def edges(self, i: int, mag_range_db=(-60.0, 80.0)):
+        """The bound lines of frequency ``i`` for drawing: ``(above, below)``, each a pair
+        ``(phase_deg, mag_db)`` of NaN-separated arrays. ``above`` traces the top edges of the
+        forbidden bands (L0 must stay above them), ``below`` the bottom edges (stay below).
+        Band j at neighbouring phases is taken as the same band only if the number of bands is the
+        same and its edge moves less than 3 dB; the lines break elsewhere."""
+        count = np.sum(~np.isnan(self.lo[i]), axis=1)
+        out = []
+        for edges in (self.hi[i], self.lo[i]):
+            ph, mg = [], []
+            for e in edges.T:
+                e = np.where(np.isfinite(e) & (e > mag_range_db[0]) & (e < mag_range_db[1]), e, np.nan)
+                cut = np.flatnonzero((np.abs(np.diff(e)) > 3.0) | (np.diff(count) != 0)) + 1
+                ph += [np.insert(self.phases, cut, np.nan), [np.nan]]
+                mg += [np.insert(e, cut, np.nan), [np.nan]]
+            out.append((np.concatenate(ph), np.concatenate(mg)))
+        return tuple(out)
+
     def plot(self, ax, colors=None, label=True, lw=1.6, mag_range_db=(-60.0, 80.0)):
         """Draw the bounds on a Nichols chart ``ax``: solid where L0 must stay above (the top edge of
-        a forbidden band), dashed where it must stay below (the bottom edge). Returns the lines."""
+        a forbidden band), dashed where it must stay below (the bottom edge), one colour per
+        frequency. Returns the :class:`~qftedu.plotting.NicholsLine` objects."""
         from .plotting import NicholsLine
 
         lines = []
         for i, w in enumerate(self.w):
             color = colors[i % len(colors)] if colors else f"C{i % 10}"
-            for j in range(self.lo[i].shape[1]):
-                count = np.sum(~np.isnan(self.lo[i]), axis=1)
-                for edge, style in ((self.hi[i][:, j], "-"), (self.lo[i][:, j], "--")):
-                    e = np.where(np.isfinite(edge) & (edge > mag_range_db[0]) & (edge < mag_range_db[1]), edge, np.nan)
-                    # band j at neighbouring phases is the same band only if the count of bands is
-                    # the same and the edge moves little: break the line elsewhere
-                    jump = (np.abs(np.diff(e)) > 3.0) | (np.diff(count) != 0)
-                    e = np.insert(e, np.flatnonzero(jump) + 1, np.nan)
-                    ph = np.insert(self.phases, np.flatnonzero(jump) + 1, np.nan)
-                    if np.all(np.isnan(e)):
-                        continue
-                    lab = f"{w:g} rad/s" if (label and not any(getattr(l, "_qft_w", None) == w for l in lines)) else None
-                    line = NicholsLine(ax, ph, e, color=color, ls=style, lw=lw,
-                                       **({"label": lab} if lab else {}))
-                    line._qft_w = w
-                    lines.append(line)
+            above, below = self.edges(i, mag_range_db)
+            lab = {"label": f"{w:g} rad/s"} if label else {}
+            lines.append(NicholsLine(ax, *above, color=color, ls="-", lw=lw, **lab))
+            lines.append(NicholsLine(ax, *below, color=color, ls="--", lw=lw))
         return lines
 
 
@@ -268,6 +275,21 @@ def _critical_fill(tpl: Template, i: int, phases):
     col = np.clip(np.searchsorted(xe, x_star, side="right") - 1, 0, filled.shape[0] - 1)
     cover = filled[col] & ((x_star >= xe[0]) & (x_star <= xe[-1]))[:, None]
     return np.where(cover, -ye[1:], np.nan), np.where(cover, -ye[:-1], np.nan)
+
+
+def _bands(intervals, tpl: Template, i: int, phases, fill: bool):
+    """The forbidden bands at frequency ``i`` from the intervals (lo1, hi1, lo2, hi2) of
+    :func:`_forbidden`, with the critical fill added when the template was reduced."""
+    lo1, hi1, lo2, hi2 = intervals
+    los, his = [lo1], [hi1]
+    if not np.all(np.isnan(lo2)):
+        los.append(lo2)
+        his.append(hi2)
+    if fill:
+        flo, fhi = _critical_fill(tpl, i, phases)
+        los.append(flo)
+        his.append(fhi)
+    return _union(np.hstack(los), np.hstack(his))
 
 
 def _reduced(tpl: Template, max_points: int):
@@ -311,16 +333,7 @@ def _point_bound(kind, tpl, W, coeffs, closed_loop, phases, weight_name="W", max
     for i in range(work.w.size):
         a, b, c = coeffs(Wv[i], np.abs(work.points[i]))
         cos_phi = np.cos(phi0 + rel_phase[i][None, :])
-        lo1, hi1, lo2, hi2 = _forbidden(a, b, c, cos_phi, rel_db[i][None, :])
-        los, his = [lo1], [hi1]
-        if not np.all(np.isnan(lo2)):
-            los.append(lo2)
-            his.append(hi2)
-        if red is not None:
-            flo, fhi = _critical_fill(tpl, i, phases)
-            los.append(flo)
-            his.append(fhi)
-        s_, e_ = _union(np.hstack(los), np.hstack(his))
+        s_, e_ = _bands(_forbidden(a, b, c, cos_phi, rel_db[i][None, :]), tpl, i, phases, red is not None)
         lo_all.append(s_)
         hi_all.append(e_)
 
@@ -445,13 +458,7 @@ def tracking(tpl, upper, lower, phases=None, max_points: int = 200, scan_step_db
         phi0 = np.radians(phases)[:, None]
         B = 2.0 * ra * rb * (ra * np.cos(phi0 + tb) - d2 * rb * np.cos(phi0 + ta))
         C = ra * ra - d2 * rb * rb
-        lo1, hi1, lo2, hi2 = _forbidden(-A, -1.0, -C, B, 0.0)
-        los, his = [lo1, lo2], [hi1, hi2]
-        if red is not None:
-            flo, fhi = _critical_fill(tpl, i, phases)
-            los.append(flo)
-            his.append(fhi)
-        s_, e_ = _union(np.hstack(los), np.hstack(his))
+        s_, e_ = _bands(_forbidden(-A, -1.0, -C, B, 0.0), tpl, i, phases, red is not None)
         lo_all.append(s_)
         hi_all.append(e_)
 

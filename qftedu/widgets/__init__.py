@@ -1,5 +1,7 @@
 """The course's kernel widgets (ipywidgets controls + ipympl figures, updated in place)."""
+from .bound_explorer import BoundExplorer
 from .nichols_explorer import NicholsExplorer
 from .stability_explorer import PRESETS, StabilityExplorer
+from .template_explorer import TemplateExplorer
 
-__all__ = ["NicholsExplorer", "StabilityExplorer", "PRESETS"]
+__all__ = ["NicholsExplorer", "StabilityExplorer", "PRESETS", "TemplateExplorer", "BoundExplorer"]

@@ -1,0 +1,1 @@
+"""Worked problems of the course, with their data exactly as published (see each module)."""

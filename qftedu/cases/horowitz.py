@@ -1,0 +1,30 @@
+"""The course's running example: Horowitz's plant (D'Azzo & Houpis; QFT toolbox example 2).
+
+P(s) = k·a/(s(s + a)), k ∈ [1, 10], a ∈ [1, 10], nominal k = a = 1. Specifications: robust margin
+|L/(1+L)| ≤ 1.2 at every frequency; tracking T_L ≤ |F·L/(1+L)| ≤ T_U for ω ≤ 10 rad/s with
+T_U(s) = 0.6584(s + 30)/(s² + 4s + 19.752) and T_L(s) = 120/((s + 3)(s + 4)(s + 10)).
+"""
+import control
+import numpy as np
+
+from ..uncertainty import UncertainPlant
+
+_s = control.tf("s")
+
+#: The uncertain plant.
+plant = UncertainPlant(lambda s, k, a: k * a / (s * (s + a)), nominal=dict(k=1.0, a=1.0),
+                       k=(1.0, 10.0), a=(1.0, 10.0))
+#: Design frequencies, rad/s.
+frequencies = np.array([0.1, 0.5, 1.0, 2.0, 5.0, 10.0, 15.0, 100.0])
+#: Robust margin, linear: |T| ≤ 1.2.
+margin = 1.2
+#: Tracking models B_U and B_L (DC gain 1 each).
+tracking_upper = 0.6584 * (_s + 30) / (_s ** 2 + 4 * _s + 19.752)
+tracking_lower = 120 / ((_s + 3) * (_s + 4) * (_s + 10))
+#: Tracking is specified up to this frequency, rad/s.
+tracking_max_frequency = 10.0
+
+
+def template(method: str = "edges", n: int = 4):
+    """The template at the design frequencies (default: n points on every edge of the box)."""
+    return plant.template(frequencies, method, n=n)
