@@ -115,3 +115,9 @@ def test_ex04_checks_accept_the_truth_and_reject_errors():
     assert not ex04.disk(2.0, -2.0, 10.0)
     assert ex04.counts([15625, 64, 192]) and not ex04.counts([15625, 32, 192])
     assert not ex04.counts([1, 2])
+
+
+def test_range_sliders_start_on_the_plant_ranges():
+    w = TemplateExplorer()
+    for name, (lo, hi) in w.plant.ranges.items():
+        assert w.range_sliders[name].value == pytest.approx((lo, hi), abs=1e-12)

@@ -21,13 +21,13 @@ MAX_PLANTS = 4096
 
 
 def _slider_limits(lo, hi):
-    """Slider limits around a parameter range: half a span either side, kept positive for a
-    positive range (a parameter that changes sign may put a pole or zero on the jω axis)."""
+    """Slider (min, max, step) around a parameter range: about half a span either side, kept
+    positive for a positive range (a parameter that changes sign may put a pole or zero on the jω
+    axis), with ``lo`` and ``hi`` exactly on the slider's grid so the starting range is exact."""
     span = (hi - lo) or max(abs(lo), 1.0)
-    smin, smax = lo - 0.5 * span, hi + 0.5 * span
-    if lo > 0:
-        smin = max(smin, lo / 10.0)
-    return smin, smax
+    step = span / 100.0
+    below = 50 if lo <= 0 else min(50, int(np.floor((lo - lo / 10.0) / step)))
+    return lo - below * step, hi + 50 * step, step
 
 
 def _hull_outline(x, y):
@@ -71,9 +71,9 @@ class TemplateExplorer(Widget):
         lo_w, hi_w = np.log10(self.w.min()), np.log10(self.w.max())
         self.range_sliders = {}
         for name, (lo, hi) in self.plant.ranges.items():
-            smin, smax = _slider_limits(lo, hi)
+            smin, smax, step = _slider_limits(lo, hi)
             self.range_sliders[name] = widgets.FloatRangeSlider(
-                value=(lo, hi), min=smin, max=smax, step=(smax - smin) / 200, description=name,
+                value=(lo, hi), min=smin, max=smax, step=step, description=name,
                 readout_format=".3g", continuous_update=True)
         self.frequency = widgets.FloatLogSlider(
             value=frequency, base=10, min=np.floor(lo_w) - 0.5, max=np.ceil(hi_w) + 0.5, step=0.01,
