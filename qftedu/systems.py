@@ -43,10 +43,6 @@ class Rational:
     name: str = "L"
 
     @property
-    def relative_degree(self) -> int:
-        return len(self.den) - len(self.num) if np.any(self.num) else len(self.den) - 1
-
-    @property
     def is_zero(self) -> bool:
         return not np.any(self.num)
 
@@ -67,8 +63,6 @@ class Rational:
             return 0.0
         return float(self.num[0] / self.den[0])
 
-    def tf(self) -> control.TransferFunction:
-        return control.tf(self.num, self.den)
 
 
 def _strip(c: np.ndarray) -> np.ndarray:

@@ -343,9 +343,6 @@ class UncertainPlant:
             G = control.tf([float(G)], [1.0])
         return G
 
-    def nominal_tf(self) -> control.TransferFunction:
-        return self.tf()
-
     # ---- parameter sets ---------------------------------------------------------------------
     def vertices(self) -> dict:
         """Parameter arrays of the 2^p corners of the box (nominal first is not guaranteed)."""
