@@ -224,6 +224,34 @@ class BoundSet:
                 out[i, ~on_grid] = self._direct(i, L[i, ~on_grid])
         return out[:, 0] if one else out
 
+    def clearance_db(self, L0) -> np.ndarray:
+        """Signed distance in dB from each nominal-loop value to the nearest band edge along its
+        phase (the nearest grid phase): positive = how far L0 is from the nearest forbidden band
+        (``inf`` if no band at that phase), negative = how far it is inside one (the smallest change
+        of gain, up or down, that gets it out). Shape as for :meth:`satisfied`."""
+        L0 = np.asarray(L0, dtype=complex)
+        one = L0.ndim == 1
+        L = L0[:, None] if one else L0
+        if L.shape[0] != self.w.size:
+            raise ValueError(f"L0 must have one row per design frequency ({self.w.size}), got shape {L0.shape}")
+        step = self.phases[1] - self.phases[0]
+        out = np.empty(L.shape)
+        for i in range(self.w.size):
+            ph = self._wrap(np.angle(L[i], deg=True))
+            j = np.clip(np.rint((ph - self.phases[0]) / step).astype(int), 0, self.phases.size - 1)
+            m = _db(np.abs(L[i]))[:, None]
+            lo, hi = self.lo[i][j], self.hi[i][j]
+            with np.errstate(invalid="ignore"):
+                inside = (lo < m) & (m < hi)
+                depth = np.where(inside, np.minimum(hi - m, m - lo), np.nan)
+                gap = np.where(~inside, np.minimum(np.abs(m - lo), np.abs(m - hi)), np.nan)
+            in_any = inside.any(axis=1)
+            with np.errstate(all="ignore"):
+                d_in = np.nanmax(np.where(inside, depth, -np.inf), axis=1)
+                d_out = np.nanmin(np.where(np.isnan(gap), np.inf, gap), axis=1)
+            out[i] = np.where(in_any, -d_in, d_out)
+        return out[:, 0] if one else out
+
     def stay_above_db(self, i: int) -> np.ndarray:
         """At each grid phase of frequency ``i``, the top of the forbidden band that reaches down to
         zero gain (−∞ dB): the classic single-valued "stay above" line. NaN where no band does."""

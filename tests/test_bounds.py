@@ -215,3 +215,19 @@ def test_bound_set_at_selects_frequencies():
     full = np.ones((len(W_DESIGN), 300), dtype=complex)
     full[[2, 7]] = L0
     np.testing.assert_array_equal(sub.satisfied(L0), m.satisfied(full)[[2, 7]])
+
+
+def test_clearance_says_how_far_to_move():
+    tpl = horowitz_template()
+    b = bounds.combine(bounds.margin(tpl, 1.2), bounds.tracking(tpl.at(W_DESIGN <= 10), T_U, T_L))
+    rng = np.random.default_rng(21)
+    L0 = np.stack([random_L0(rng, 400, True) for _ in W_DESIGN])
+    c = b.clearance_db(L0)
+    sat = b.satisfied(L0)
+    np.testing.assert_array_equal(c > 0, sat | (c == 0))
+    # inside a band: moving by |c| + 0.01 dB up or down gets out; by |c| − 0.01 dB in both does not
+    i, k = np.nonzero((c < -0.05) & np.isfinite(c))
+    a = np.where(np.isfinite(c), np.abs(c), 0.0)
+    out = b.satisfied(L0 * 10 ** ((a + 0.01) / 20)) | b.satisfied(L0 * 10 ** (-(a + 0.01) / 20))
+    still = ~b.satisfied(L0 * 10 ** ((a - 0.01) / 20)) & ~b.satisfied(L0 * 10 ** (-(a - 0.01) / 20))
+    assert len(i) > 100 and out[i, k].all() and still[i, k].all()

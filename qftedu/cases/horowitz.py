@@ -7,6 +7,7 @@ T_U(s) = 0.6584(s + 30)/(s² + 4s + 19.752) and T_L(s) = 120/((s + 3)(s + 4)(s +
 import control
 import numpy as np
 
+from ..problem import Problem
 from ..uncertainty import UncertainPlant
 
 _s = control.tf("s")
@@ -28,3 +29,8 @@ tracking_max_frequency = 10.0
 def template(method: str = "edges", n: int = 4):
     """The template at the design frequencies (default: n points on every edge of the box)."""
     return plant.template(frequencies, method, n=n)
+
+
+#: The design problem: templates and bounds are built on first use and cached.
+problem = Problem(plant, frequencies, margin=margin, tracking=(tracking_upper, tracking_lower),
+                  tracking_max_frequency=tracking_max_frequency)

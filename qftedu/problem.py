@@ -1,0 +1,89 @@
+"""A QFT design problem: an uncertain plant, design frequencies and specifications, with its
+templates and bounds built once, on first use, and cached (for widgets that redraw on every drag)."""
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+
+from . import bounds
+from .systems import frequency_response
+from .uncertainty import UncertainPlant
+
+__all__ = ["Problem"]
+
+
+class Problem:
+    """Plant, design frequencies (rad/s) and specs → templates and bounds.
+
+    Parameters
+    ----------
+    plant : UncertainPlant
+    frequencies : array of design frequencies, rad/s
+    margin : robust margin M (linear; number, array over the frequencies or TF), optional
+    tracking : (upper, lower) tracking models B_U, B_L, optional, applied at the design frequencies up
+        to ``tracking_max_frequency`` rad/s
+    sensitivity, input_disturbance, control_effort : weights W (number, array or TF), optional
+    template_method, n : how :meth:`UncertainPlant.template` samples the family
+    """
+
+    def __init__(self, plant: UncertainPlant, frequencies, margin=None, tracking=None,
+                 tracking_max_frequency=np.inf, sensitivity=None, input_disturbance=None,
+                 control_effort=None, template_method: str = "edges", n: int = 4):
+        if not isinstance(plant, UncertainPlant):
+            raise TypeError(f"plant must be an UncertainPlant, got {type(plant).__name__}")
+        self.plant = plant
+        self.frequencies = np.sort(np.asarray(frequencies, dtype=float))
+        self.margin = margin
+        self.tracking = tracking
+        self.tracking_max_frequency = float(tracking_max_frequency)
+        self.sensitivity = sensitivity
+        self.input_disturbance = input_disturbance
+        self.control_effort = control_effort
+        self.template_method, self.n = template_method, n
+        if all(x is None for x in (margin, tracking, sensitivity, input_disturbance, control_effort)):
+            raise ValueError("a problem needs at least one specification")
+
+    @cached_property
+    def template(self):
+        """The template at the design frequencies."""
+        return self.plant.template(self.frequencies, self.template_method, n=self.n)
+
+    @cached_property
+    def nominal(self):
+        """The nominal plant as a control.TransferFunction."""
+        return self.plant.tf()
+
+    @cached_property
+    def bound_sets(self) -> dict:
+        """Each specification's BoundSet, by name."""
+        tpl, out = self.template, {}
+        if self.margin is not None:
+            out["margin"] = bounds.margin(tpl, self.margin)
+        if self.tracking is not None:
+            mask = self.frequencies <= self.tracking_max_frequency
+            if mask.any():
+                out["tracking"] = bounds.tracking(tpl.at(mask), *self.tracking)
+        for name, fn in (("sensitivity", bounds.sensitivity), ("input disturbance", bounds.input_disturbance),
+                         ("control effort", bounds.control_effort)):
+            W = getattr(self, name.replace(" ", "_"))
+            if W is not None:
+                out[name] = fn(tpl, W)
+        return out
+
+    @cached_property
+    def bounds(self):
+        """All specifications combined, at the design frequencies."""
+        return bounds.combine(*self.bound_sets.values())
+
+    @cached_property
+    def u_contour(self):
+        """The U-contour of the margin spec (None without a margin)."""
+        if self.margin is None:
+            return None
+        M = float(np.min(np.atleast_1d(self.margin))) if not hasattr(self.margin, "num") else self.margin
+        return bounds.u_contour(M, plant=self.plant)
+
+    def nominal_response(self, w) -> np.ndarray:
+        """P0(jω) at frequencies ``w`` (rad/s)."""
+        return frequency_response(self.nominal, w)
