@@ -1,7 +1,8 @@
 """The course's kernel widgets (ipywidgets controls + ipympl figures, updated in place)."""
 from .bound_explorer import BoundExplorer
+from .loop_shaper import LoopShaper
 from .nichols_explorer import NicholsExplorer
 from .stability_explorer import PRESETS, StabilityExplorer
 from .template_explorer import TemplateExplorer
 
-__all__ = ["NicholsExplorer", "StabilityExplorer", "PRESETS", "TemplateExplorer", "BoundExplorer"]
+__all__ = ["NicholsExplorer", "StabilityExplorer", "PRESETS", "TemplateExplorer", "BoundExplorer", "LoopShaper"]

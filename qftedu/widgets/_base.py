@@ -30,7 +30,9 @@ class Widget:
         self.fig = fig
         return axes
 
-    def _finish(self, controls):
+    def _finish(self, controls, watch=None):
+        """Lay out ``controls`` (a list of widgets), the readout and the figure; every control in
+        ``watch`` (default: all of them) calls :meth:`update` when its value changes."""
         self.controls = controls
         self.readout = widgets.HTML()
         parts = [widgets.HTML(f"<b>{self.title}</b>")] if self.title else []
@@ -38,7 +40,7 @@ class Widget:
         if isinstance(self.fig.canvas, widgets.DOMWidget):
             parts.append(self.fig.canvas)
         self.ui = widgets.VBox(parts)
-        for c in controls:
+        for c in controls if watch is None else watch:
             if hasattr(c, "value"):
                 c.observe(lambda change: self.update(), names="value")
         self.fig.tight_layout()

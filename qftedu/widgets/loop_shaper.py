@@ -1,0 +1,273 @@
+"""The loop shaper: shape the nominal loop L0 = K·P0 on the Nichols chart against the bounds of
+every design frequency and the U-contour, with live readouts (thesis §4.6, §6.10.1)."""
+from __future__ import annotations
+
+import ipywidgets as widgets
+import numpy as np
+
+from .. import nichols, plotting, shaping, stability
+from ._base import Widget
+
+__all__ = ["LoopShaper", "ELEMENT_KINDS"]
+
+# kind → (constructor, [(parameter, scale, lo, hi, default)]); "log" parameters use a log slider
+ELEMENT_KINDS = {
+    "gain": (shaping.gain, [("k", "log", 1e-3, 1e7, 1.0)]),
+    "integrator": (shaping.integrator, []),
+    "real pole": (shaping.real_pole, [("w", "log", 1e-2, 1e5, 10.0)]),
+    "real zero": (shaping.real_zero, [("w", "log", 1e-2, 1e5, 1.0)]),
+    "lead": (shaping.lead, [("phase_deg", "lin", 1.0, 85.0, 45.0), ("w_max", "log", 1e-2, 1e5, 1.0)]),
+    "lag": (shaping.lag, [("phase_deg", "lin", 1.0, 85.0, 30.0), ("w_max", "log", 1e-2, 1e5, 0.1)]),
+    "complex pole": (shaping.complex_pole, [("wn", "log", 1e-2, 1e5, 100.0), ("zeta", "lin", 0.02, 2.0, 0.7)]),
+    "complex zero": (shaping.complex_zero, [("wn", "log", 1e-2, 1e5, 1.0), ("zeta", "lin", 0.02, 2.0, 0.7)]),
+    "notch": (shaping.notch, [("w", "log", 1e-2, 1e5, 10.0), ("depth_db", "lin", 1.0, 40.0, 10.0)]),
+}
+_KIND_OF = {"gain": "gain", "integrator": "integrator", "real_pole": "real pole", "real_zero": "real zero",
+            "lead": "lead", "lag": "lag", "complex_pole": "complex pole", "complex_zero": "complex zero",
+            "notch": "notch"}
+
+
+def make_element(kind: str, **params) -> shaping.Element:
+    """An element of ``kind`` (a key of :data:`ELEMENT_KINDS`) with defaults for missing parameters."""
+    ctor, spec = ELEMENT_KINDS[kind]
+    args = {name: params.get(name, default) for name, _, _, _, default in spec}
+    return ctor(**args)
+
+
+class LoopShaper(Widget):
+    """Manual loop shaping on the Nichols chart.
+
+    Parameters
+    ----------
+    problem : qftedu.Problem, optional
+        Default: the running example, :data:`qftedu.cases.horowitz.problem`.
+    elements : list of shaping elements, optional
+        The starting controller (default: a bare gain of 1).
+
+    Controls: ``kind`` (element type), ``add``, ``remove``, ``undo`` (buttons), ``selected`` (the
+    element being edited), ``sliders``/``texts`` (its parameters, as sliders and typed values),
+    ``export`` (button: ``self.exported`` becomes K as a TransferFunction).
+    State after each update: ``elements``, ``K`` (TransferFunction), ``L0_design`` (L0 at the
+    design frequencies), ``met`` (bools), ``clearance_db`` (per design frequency), ``stable``,
+    ``crossover`` (rad/s), ``u_contour_ok``.
+    """
+
+    title = "Loop shaper: L0 = K·P0 against the bounds"
+
+    def __init__(self, problem=None, elements=None):
+        if problem is None:
+            from ..cases import horowitz
+
+            problem = horowitz.problem
+        self.problem = problem
+        self.elements = list(elements) if elements else [shaping.gain(1.0)]
+        self.history = []
+        self.exported = None
+        wd = problem.frequencies
+        self.w = np.unique(np.concatenate([np.geomspace(wd.min() / 20, wd.max() * 100, 700), wd]))
+        self.P0_design = problem.nominal_response(wd)
+        self.bounds = problem.bounds
+        self.u = problem.u_contour
+        self._hf = self.w > wd.max()
+
+        # controls
+        self.kind = widgets.Dropdown(options=list(ELEMENT_KINDS), value="lead", description="element",
+                                     layout=widgets.Layout(width="200px"))
+        self.add = widgets.Button(description="add", layout=widgets.Layout(width="60px"))
+        self.remove = widgets.Button(description="remove", layout=widgets.Layout(width="70px"))
+        self.undo = widgets.Button(description="undo", layout=widgets.Layout(width="60px"))
+        self.export = widgets.Button(description="export K", layout=widgets.Layout(width="80px"))
+        self.selected = widgets.Dropdown(description="edit", layout=widgets.Layout(width="300px"))
+        self.sliders, self.texts = [], []
+        for _ in range(2):
+            log = widgets.FloatLogSlider(base=10, min=-2, max=5, step=0.005, readout=False,
+                                         layout=widgets.Layout(width="230px"))
+            lin = widgets.FloatSlider(min=0, max=1, step=0.01, readout=False, layout=widgets.Layout(width="230px"))
+            text = widgets.FloatText(layout=widgets.Layout(width="90px"))
+            self.sliders.append((log, lin))
+            self.texts.append(text)
+        self.add.on_click(lambda b: self._add())
+        self.remove.on_click(lambda b: self._remove())
+        self.undo.on_click(lambda b: self._undo())
+        self.export.on_click(lambda b: self._export())
+        self.selected.observe(lambda c: self._select(), names="value")
+        for k, (log, lin) in enumerate(self.sliders):
+            log.observe(lambda c, k=k: self._param_changed(k, c["new"]), names="value")
+            lin.observe(lambda c, k=k: self._param_changed(k, c["new"]), names="value")
+            self.texts[k].observe(lambda c, k=k: self._param_changed(k, c["new"]), names="value")
+        self._quiet = False
+
+        # figure: bounds and U-contour once, then L0 and its design-frequency markers
+        axes = self._figure((9.6, 5.6), [["chart"]])
+        ax = self.ax = axes["chart"]
+        plotting.nichols_chart(ax, phase_range=(-360, 0), mag_range_db=(-50, 60), labels=False)
+        self.bounds.plot(ax, lw=1.2)
+        if self.u is not None:
+            self.u.plot(ax, colors=["k"], label=False, lw=1.4)
+        nan = np.array([np.nan])
+        self.loop_line = plotting.NicholsLine(ax, nan, nan, color="C0", lw=2.2)
+        self.dots = ax.scatter(np.zeros(wd.size), np.zeros(wd.size), s=46, zorder=6, edgecolors="k")
+        self.dot_labels = [ax.annotate(f"{x:g}", (0, 0), fontsize=7, xytext=(4, 3), textcoords="offset points")
+                           for x in wd]
+        ax.legend(loc="lower left", fontsize=6, ncol=3)
+        buttons = widgets.HBox([self.kind, self.add, self.remove, self.undo, self.export])
+        params = widgets.HBox([self.selected] + [widgets.HBox([*pair, t]) for pair, t in zip(self.sliders, self.texts)],
+                              layout=widgets.Layout(flex_flow="row wrap"))
+        self._refresh_list(len(self.elements) - 1)
+        self._finish([buttons, params], watch=[])
+
+    # ---- element list ----------------------------------------------------------------------
+    def _refresh_list(self, index):
+        self._quiet = True
+        self.selected.options = [(f"{i + 1}: {e}", i) for i, e in enumerate(self.elements)]
+        self.selected.value = index if self.elements else None
+        self._quiet = False
+        self._select()
+
+    def _push(self):
+        self.history.append(list(self.elements))
+
+    def _add(self):
+        self._push()
+        self.elements.append(make_element(self.kind.value))
+        self._refresh_list(len(self.elements) - 1)
+        self.update()
+
+    def _remove(self):
+        if self.selected.value is None:
+            return
+        self._push()
+        del self.elements[self.selected.value]
+        self._refresh_list(max(0, min(self.selected.value or 0, len(self.elements) - 1)))
+        self.update()
+
+    def _undo(self):
+        if self.history:
+            self.elements = self.history.pop()
+            self._refresh_list(max(0, len(self.elements) - 1))
+            self.update()
+
+    def _export(self):
+        self.exported = self.K
+        self.update()
+
+    def _spec(self):
+        i = self.selected.value
+        if i is None or i >= len(self.elements):
+            return None, []
+        e = self.elements[i]
+        return e, ELEMENT_KINDS[_KIND_OF[e.kind]][1]
+
+    def _select(self):
+        """Show the sliders of the selected element, set to its parameters."""
+        if self._quiet:
+            return
+        self._quiet = True
+        e, spec = self._spec()
+        self._edited = False
+        for k, ((log, lin), text) in enumerate(zip(self.sliders, self.texts)):
+            if k < len(spec):
+                name, scale, lo, hi, _ = spec[k]
+                value = e.params[name]
+                show, hide = (log, lin) if scale == "log" else (lin, log)
+                if scale == "log":
+                    log.min, log.max = np.log10(lo), np.log10(hi)
+                else:
+                    lin.min, lin.max, lin.step = lo, hi, (hi - lo) / 400
+                show.value = float(np.clip(value, lo, hi))
+                show.description = name
+                show.layout.display, hide.layout.display, text.layout.display = "", "none", ""
+                text.value = float(value)
+            else:
+                log.layout.display = lin.layout.display = text.layout.display = "none"
+        self._quiet = False
+
+    def _param_changed(self, k, value):
+        if self._quiet:
+            return
+        e, spec = self._spec()
+        if e is None or k >= len(spec):
+            return
+        name = spec[k][0]
+        params = {n: e.params[n] for n, *_ in spec}
+        params[name] = float(value)
+        try:
+            new = make_element(_KIND_OF[e.kind], **params)
+        except (ValueError, TypeError) as err:
+            self.readout.value = f"<b>{err}</b>"
+            return
+        if not self._edited:  # one undo step per element edited, not one per slider tick
+            self._push()
+            self._edited = True
+        i = self.selected.value
+        self.elements[i] = new
+        self._quiet = True
+        scale = spec[k][1]
+        (self.sliders[k][0] if scale == "log" else self.sliders[k][1]).value = float(value)
+        self.texts[k].value = float(value)
+        opts = list(self.selected.options)
+        opts[i] = (f"{i + 1}: {new}", i)
+        self.selected.options = opts  # resets the selection: restore it
+        self.selected.value = i
+        self._quiet = False
+        self.update()
+
+    # ---- the loop --------------------------------------------------------------------------
+    @property
+    def K(self):
+        """The controller as a control.TransferFunction."""
+        return shaping.controller(self.elements)
+
+    def update(self):
+        wd = self.problem.frequencies
+        K = self.K
+        L = K * self.problem.nominal
+        try:
+            phase, mag = nichols.nichols_coordinates(L, self.w)
+        except ValueError as err:  # e.g. an improper loop
+            self.readout.value = f"<b>{err}</b>"
+            return
+        self.loop_line.set_data(phase, mag)
+        self.L0_design = shaping.response(self.elements, wd) * self.P0_design
+        self.met = self.bounds.satisfied(self.L0_design)
+        self.clearance_db = self.bounds.clearance_db(self.L0_design)
+        pd, md = nichols.nichols_coordinates(L, wd)
+        pd_w = np.mod(pd + 360.0, 360.0) - 360.0  # drawn in −360…0
+        self.dots.set_offsets(np.c_[pd_w, md])
+        self.dots.set_facecolors(np.where(self.met[:, None], [[0.2, 0.7, 0.3, 1]], [[0.85, 0.15, 0.15, 1]]))
+        for lab, x, y in zip(self.dot_labels, pd_w, md):
+            lab.xy = (x, y)
+        # U-contour: every loop value above the last design frequency must stay out of it
+        if self.u is not None:
+            Lhf = 10 ** (mag[self._hf] / 20) * np.exp(1j * np.radians(phase[self._hf]))
+            ok = self.u.satisfied(Lhf[None, :])[0]
+            self.u_contour_ok = bool(ok.all())
+            u_text = ("outside the U-contour above the design frequencies" if self.u_contour_ok else
+                      f"<b>enters the U-contour</b> at ω = {self.w[self._hf][~ok][0]:.3g} rad/s")
+        else:
+            self.u_contour_ok, u_text = True, ""
+        try:
+            Z = stability.closed_loop_rhp_poles(L)
+            self.stable = Z == 0
+            stab = "nominal closed loop <b>stable</b>" if self.stable else f"<b>unstable</b> ({Z} RHP poles)"
+        except ValueError as err:
+            self.stable, stab = False, f"<b>{err}</b>"
+        cross = np.flatnonzero((mag[:-1] >= 0) & (mag[1:] < 0))
+        self.crossover = float(self.w[cross[-1]]) if cross.size else None
+        num, den = K.num[0][0], K.den[0][0]
+        excess = len(den) - len(num)
+        hf = f"K(s) → {num[0] / den[0]:.4g}·s^{-excess}" if excess else f"K(∞) = {num[0] / den[0]:.4g}"
+        rows = "".join(
+            f"<td style='color:{'green' if ok else 'crimson'}'>{w:g}: "
+            f"{'met' if ok else 'violated'} ({c:+.2f} dB)</td>" if np.isfinite(c) else
+            f"<td style='color:{'green' if ok else 'crimson'}'>{w:g}: {'met' if ok else 'violated'}</td>"
+            for w, ok, c in zip(wd, self.met, self.clearance_db))
+        cross_text = f"crossover {self.crossover:.3g} rad/s" if self.crossover else "no 0 dB crossover"
+        export = ""
+        if self.exported is not None:
+            en, ed = self.exported.num[0][0], self.exported.den[0][0]
+            export = (f"<br>exported K: num {np.array2string(en, precision=5)}, "
+                      f"den {np.array2string(ed, precision=5)} (in <code>.exported</code>)")
+        self.readout.value = (f"<table><tr>{rows}</tr></table>{stab}; {u_text}; {cross_text}; "
+                              f"high-frequency gain {hf}{export}")
+        self._redraw()

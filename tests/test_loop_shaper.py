@@ -1,0 +1,85 @@
+"""The loop shaper's callback logic, driven in plain pytest, against direct evaluation."""
+import control
+import numpy as np
+import pytest
+
+from qftedu import shaping
+from qftedu.cases import horowitz
+from qftedu.systems import closed_loop_poles
+from qftedu.widgets import LoopShaper
+
+s = control.tf("s")
+
+
+def direct_met(K):
+    """Every template plant meets |T| ≤ 1.2 at every design frequency, and the tracking spread at
+    ω ≤ 10: evaluated directly over the template, without the bounds."""
+    tpl = horowitz.problem.template
+    L0 = np.array([complex((K * horowitz.problem.nominal)(1j * w)) for w in tpl.w])
+    L = L0[:, None] * tpl.points / tpl.nominal_values[:, None]
+    T = np.abs(L / (1 + L))
+    ok = T.max(axis=1) <= 1.2
+    d = 20 * np.log10(np.abs(horowitz.tracking_upper(1j * tpl.w)) / np.abs(horowitz.tracking_lower(1j * tpl.w)))
+    spread = 20 * np.log10(T.max(axis=1) / T.min(axis=1))
+    return ok & np.where(tpl.w <= 10, spread <= d, True)
+
+
+def tharewal(scale=1.0):
+    k = scale * 3462219 * 3.85 / (931.27 * 946.83)
+    return [shaping.gain(k), shaping.real_zero(3.85), shaping.real_pole(931.27), shaping.real_pole(946.83)]
+
+
+def test_published_design_meets_every_bound_and_the_readout_says_so():
+    ls = LoopShaper(elements=tharewal())
+    K = ls.K
+    np.testing.assert_array_equal(ls.met, direct_met(K))
+    assert ls.met.all() and ls.stable
+    assert np.all(closed_loop_poles(K * horowitz.problem.nominal).real < 0)
+    assert "violated" not in ls.readout.value and "stable" in ls.readout.value
+    assert ls.crossover == pytest.approx(4.8, rel=0.05)
+
+
+def test_gain_slider_moves_the_loop_and_the_verdicts():
+    ls = LoopShaper(elements=tharewal())
+    ls.selected.value = 0
+    k0 = ls.elements[0].params["k"]
+    ls.sliders[0][0].value = 0.05 * k0          # far too little gain
+    assert ls.elements[0].params["k"] == pytest.approx(0.05 * k0, rel=1e-9)
+    np.testing.assert_array_equal(ls.met, direct_met(ls.K))
+    assert not ls.met.all() and "violated" in ls.readout.value
+    # the loop line moved down by 26 dB
+    _, mag = ls.loop_line.lines[2].get_data()
+    full = 20 * np.log10(np.abs((ls.K * horowitz.problem.nominal)(1j * ls.w)))
+    np.testing.assert_allclose(mag, full, atol=1e-9)
+    # a typed value does the same
+    ls.texts[0].value = k0
+    assert ls.met.all()
+
+
+def test_add_remove_undo_and_export():
+    ls = LoopShaper()
+    assert len(ls.elements) == 1
+    ls.kind.value = "integrator"
+    ls.add.click()
+    ls.kind.value = "lead"
+    ls.add.click()
+    assert [e.kind for e in ls.elements] == ["gain", "integrator", "lead"]
+    ls.sliders[0][1].value = 60.0               # the lead's phase (a linear slider)
+    assert ls.elements[2].params["phase_deg"] == pytest.approx(60.0)
+    ls.sliders[1][0].value = 3.0                # its frequency (a log slider)
+    assert ls.elements[2].params["w_max"] == pytest.approx(3.0, rel=1e-6)
+    ls.undo.click()                             # one undo per edited element
+    assert ls.elements[2].params["phase_deg"] == pytest.approx(45.0)
+    ls.remove.click()
+    assert [e.kind for e in ls.elements] == ["gain", "integrator"]
+    ls.export.click()
+    w = np.array([0.3, 3.0])
+    np.testing.assert_allclose(np.array([complex(ls.exported(1j * x)) for x in w]), 1 / (1j * w))
+    assert "exported K" in ls.readout.value
+
+
+def test_unstable_loop_is_reported():
+    ls = LoopShaper(elements=[shaping.gain(1e4), shaping.integrator()])
+    Z = int(np.sum(closed_loop_poles(ls.K * horowitz.problem.nominal).real > 0))
+    assert (not ls.stable) == (Z > 0)
+    assert Z > 0 and "unstable" in ls.readout.value
