@@ -83,3 +83,14 @@ def test_unstable_loop_is_reported():
     Z = int(np.sum(closed_loop_poles(ls.K * horowitz.problem.nominal).real > 0))
     assert (not ls.stable) == (Z > 0)
     assert Z > 0 and "unstable" in ls.readout.value
+
+
+def test_typed_value_is_kept_exactly_when_the_slider_echoes_its_snapped_value():
+    ls = LoopShaper()
+    ls.texts[0].value = 30.0
+    assert ls.elements[0].params["k"] == 30.0
+    log_slider = ls.sliders[0][0]
+    log_slider.value = 29.8538  # what the browser's slider sends back after snapping 30 to its grid
+    assert ls.elements[0].params["k"] == 30.0
+    log_slider.value = 45.0     # a real move
+    assert ls.elements[0].params["k"] == pytest.approx(45.0, rel=0.02)

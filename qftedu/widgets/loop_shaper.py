@@ -92,8 +92,8 @@ class LoopShaper(Widget):
         self.export.on_click(lambda b: self._export())
         self.selected.observe(lambda c: self._select(), names="value")
         for k, (log, lin) in enumerate(self.sliders):
-            log.observe(lambda c, k=k: self._param_changed(k, c["new"]), names="value")
-            lin.observe(lambda c, k=k: self._param_changed(k, c["new"]), names="value")
+            log.observe(lambda c, k=k: self._param_changed(k, c["new"], "log"), names="value")
+            lin.observe(lambda c, k=k: self._param_changed(k, c["new"], "lin"), names="value")
             self.texts[k].observe(lambda c, k=k: self._param_changed(k, c["new"]), names="value")
         self._quiet = False
 
@@ -182,13 +182,21 @@ class LoopShaper(Widget):
                 log.layout.display = lin.layout.display = text.layout.display = "none"
         self._quiet = False
 
-    def _param_changed(self, k, value):
+    def _param_changed(self, k, value, slider=None):
         if self._quiet:
             return
         e, spec = self._spec()
         if e is None or k >= len(spec):
             return
         name = spec[k][0]
+        if slider is not None:
+            # a slider snaps a typed value to its grid and echoes it back: ignore that echo
+            current = e.params[name]
+            log, lin = self.sliders[k]
+            if slider == "log" and current > 0 and abs(np.log10(value) - np.log10(current)) <= log.step:
+                return
+            if slider == "lin" and abs(value - current) <= lin.step:
+                return
         params = {n: e.params[n] for n, *_ in spec}
         params[name] = float(value)
         try:
