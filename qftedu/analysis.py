@@ -1,0 +1,157 @@
+"""Validation of a finished design (plant family, K, F) against its specifications (thesis §4.7).
+
+Bounds are built at a handful of design frequencies from a sampled template; a design is only done
+when it holds between those frequencies and for plants that were not in the template. This module
+checks, over a dense frequency grid and over the box's vertices, edges and random draws:
+
+* tracking: B_L ≤ |F·T_p| ≤ B_U (or, without F, the spread of |T_p| against δ), for ω up to the
+  tracking limit;
+* robust margin: |T_p| ≤ M;
+* sensitivity: |1/(1 + L_p)| ≤ W_s, when given;
+* robust stability of every sampled plant, by the Nichols-chart rule and by closed-loop poles;
+
+and reports the worst excess of each spec (dB; negative = met with that much to spare), with the
+frequency and the parameters where it occurs. :func:`step_responses` gives the family's step
+responses for comparison with the time-domain envelope.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+
+from . import stability
+from .specs import weight_on
+from .systems import as_siso, closed_loop_poles, frequency_response
+
+__all__ = ["Report", "validate", "samples", "step_responses"]
+
+
+def _on_grid(W, w, name):
+    """A spec weight on the dense grid: a TransferFunction is evaluated; a number, or an array over
+    the design frequencies (then its strictest value), is held constant."""
+    if isinstance(W, control.TransferFunction):
+        return weight_on(W, w, name)
+    return np.full(w.shape, float(np.min(W)))
+
+
+def samples(plant, n_random: int = 300, edge_points: int = 5, seed: int = 0) -> dict:
+    """Parameter sets to validate on: the nominal, the box's vertices, points along its edges (for up
+    to 6 parameters) and ``n_random`` uniform random draws (a Monte Carlo check beyond any grid)."""
+    parts = [plant._with_nominal(plant.vertices())]
+    if len(plant.names) <= 6:
+        parts.append(plant.edges(edge_points))
+    parts.append(plant.random(n_random, seed=seed))
+    return {k: np.concatenate([p[k] for p in parts]) for k in plant.names}
+
+
+@dataclass
+class Report:
+    """Worst excess per spec (dB; ≤ 0 means met) and the stability of every sampled plant."""
+
+    rows: list = field(default_factory=list)   # (spec, worst excess dB, ω rad/s, params dict)
+    n_plants: int = 0
+    frequencies: np.ndarray = None
+    unstable: list = field(default_factory=list)       # params of plants whose closed loop is unstable
+    disagreements: list = field(default_factory=list)  # params where the Nichols rule and the poles differ
+
+    #: Excesses up to this many dB count as met (rounded published coefficients land within it).
+    tol_db: float = 1e-3
+
+    @property
+    def ok(self) -> bool:
+        return all(r[1] <= self.tol_db for r in self.rows) and not self.unstable and not self.disagreements
+
+    def excess(self, spec: str) -> float:
+        """The worst excess (dB) of ``spec``."""
+        for r in self.rows:
+            if r[0] == spec:
+                return r[1]
+        raise KeyError(f"no spec {spec!r} in the report; it has {[r[0] for r in self.rows]}")
+
+    def __str__(self):
+        lines = [f"{'spec':<20s} {'worst excess':>13s} {'at ω (rad/s)':>13s}  parameters"]
+        for spec, ex, w, p in self.rows:
+            par = ", ".join(f"{k}={v:.4g}" for k, v in p.items())
+            lines.append(f"{spec:<20s} {ex:+10.3f} dB {w:13.4g}  {par}")
+        lines.append(f"{self.n_plants} plants, {self.frequencies.size} frequencies: "
+                     f"{len(self.unstable)} unstable closed loops; "
+                     + ("Nichols rule and closed-loop poles agree" if not self.disagreements
+                        else f"{len(self.disagreements)} DISAGREEMENTS between Nichols rule and poles"))
+        lines.append(f"every spec met (to {self.tol_db:g} dB)" if self.ok else "NOT every spec met")
+        return "\n".join(lines)
+
+    __repr__ = __str__
+
+
+def validate(problem, K, F=None, w=None, n_random: int = 300, seed: int = 0, check_stability: bool = True) -> Report:
+    """Check controller ``K`` (and prefilter ``F``) on ``problem`` (a :class:`qftedu.Problem`) over a
+    dense frequency grid ``w`` (default: 400 points from a tenth of the lowest design frequency to
+    ten times the highest) and the plants of :func:`samples`. Returns a :class:`Report`.
+    A margin or sensitivity weight given as an array over the design frequencies is held at its
+    strictest value between them; give a TransferFunction weight for a frequency-dependent check."""
+    as_siso(K, "K")
+    plant = problem.plant
+    wd = problem.frequencies
+    w = np.geomspace(wd.min() / 10, wd.max() * 10, 400) if w is None else np.asarray(w, dtype=float)
+    params = samples(plant, n_random, seed=seed)
+    n = len(next(iter(params.values())))
+    P = plant.response(w, params)                       # (n_w, n)
+    L = frequency_response(K, w)[:, None] * P
+    T = L / (1 + L)
+    Tdb = 20 * np.log10(np.abs(T))
+    rep = Report(n_plants=n, frequencies=w)
+
+    def worst(spec, excess):
+        i, j = np.unravel_index(np.nanargmax(excess), excess.shape)
+        rep.rows.append((spec, float(excess[i, j]), float(w[i]), {k: float(v[j]) for k, v in params.items()}))
+
+    if problem.tracking is not None:
+        upper, lower = problem.tracking
+        mask = w <= problem.tracking_max_frequency
+        up = 20 * np.log10(weight_on(upper, w[mask], "upper"))[:, None]
+        lo = 20 * np.log10(weight_on(lower, w[mask], "lower"))[:, None]
+        if F is not None:
+            FT = Tdb[mask] + 20 * np.log10(np.abs(frequency_response(as_siso(F, "F"), w[mask])))[:, None]
+            ex = np.maximum(FT - up, lo - FT)
+            i, j = np.unravel_index(np.argmax(ex), ex.shape)
+            rep.rows.append(("tracking |F T|", float(ex[i, j]), float(w[mask][i]),
+                             {k: float(v[j]) for k, v in params.items()}))
+        else:
+            spread = Tdb[mask].max(axis=1) - Tdb[mask].min(axis=1)
+            ex = spread - (up - lo)[:, 0]
+            i = int(np.argmax(ex))
+            rep.rows.append(("tracking spread", float(ex[i]), float(w[mask][i]), {}))
+    if problem.margin is not None:
+        worst("margin |T|", Tdb - 20 * np.log10(_on_grid(problem.margin, w, "M"))[:, None])
+    if problem.sensitivity is not None:
+        worst("sensitivity |S|", 20 * np.log10(np.abs(1 / (1 + L)) / _on_grid(problem.sensitivity, w, "W")[:, None]))
+    if check_stability:
+        for j in range(n):
+            p = {k: float(v[j]) for k, v in params.items()}
+            Lp = K * plant.tf(**p)
+            by_rule = stability.closed_loop_rhp_poles(Lp)
+            by_poles = int(np.sum(closed_loop_poles(Lp).real > 0))
+            if by_rule != by_poles:
+                rep.disagreements.append(p)
+            if by_poles:
+                rep.unstable.append(p)
+    return rep
+
+
+def step_responses(problem, K, F=None, t=None, n_random: int = 40, seed: int = 0):
+    """Step responses y(t) of F·T_p for the nominal, the vertices and ``n_random`` random plants.
+    Returns ``(t, Y)`` with Y of shape (plants, len(t)); use it against the step responses of the
+    tracking models B_U, B_L (the time-domain envelope)."""
+    t = np.linspace(0, 5, 1001) if t is None else np.asarray(t, dtype=float)
+    plant = problem.plant
+    params = {k: np.concatenate([plant._with_nominal(plant.vertices())[k], plant.random(n_random, seed)[k]])
+              for k in plant.names}
+    n = len(next(iter(params.values())))
+    Fz = 1 if F is None else F
+    Y = np.empty((n, t.size))
+    for j in range(n):
+        G = plant.tf(**{k: float(v[j]) for k, v in params.items()})
+        Y[j] = control.step_response(Fz * control.feedback(K * G, 1), T=t).outputs
+    return t, Y
