@@ -94,3 +94,19 @@ def test_typed_value_is_kept_exactly_when_the_slider_echoes_its_snapped_value():
     assert ls.elements[0].params["k"] == 30.0
     log_slider.value = 45.0     # a real move
     assert ls.elements[0].params["k"] == pytest.approx(45.0, rel=0.02)
+
+
+def test_margin_checked_between_design_frequencies():
+    """Tharewal's G_A meets every design-frequency bound, yet peaks at |T| = 1.203 near 2.9 rad/s:
+    the dense check finds it, and a direct evaluation with each plant's TransferFunction agrees."""
+    ls = LoopShaper(elements=tharewal())
+    tpl = horowitz.problem.template
+    def max_T(w):
+        return max(abs(complex((ls.K * horowitz.plant.tf(k=k, a=a))(1j * w)) /
+                       (1 + complex((ls.K * horowitz.plant.tf(k=k, a=a))(1j * w))))
+                   for k, a in zip(tpl.params["k"], tpl.params["a"]))
+    assert ls.met.all()
+    assert ls.max_T == pytest.approx(max_T(ls.max_T_frequency), rel=1e-9)
+    assert ls.max_T > 1.2 and 2 < ls.max_T_frequency < 5
+    assert all(max_T(w) <= ls.max_T + 1e-12 for w in ls.w[::40])
+    assert f"{ls.max_T:.3f}" in ls.readout.value

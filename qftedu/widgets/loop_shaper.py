@@ -49,7 +49,9 @@ class LoopShaper(Widget):
     ``export`` (button: ``self.exported`` becomes K as a TransferFunction).
     State after each update: ``elements``, ``K`` (TransferFunction), ``L0_design`` (L0 at the
     design frequencies), ``met`` (bools), ``clearance_db`` (per design frequency), ``stable``,
-    ``crossover`` (rad/s), ``u_contour_ok``.
+    ``crossover`` (rad/s), ``u_contour_ok`` (the universal high-frequency bound, conservative near
+    its tips while the template still has some phase spread), ``max_T`` and ``max_T_frequency``
+    (the margin checked directly over the template's plants on the whole frequency grid).
     """
 
     title = "Loop shaper: L0 = K·P0 against the bounds"
@@ -69,6 +71,11 @@ class LoopShaper(Widget):
         self.bounds = problem.bounds
         self.u = problem.u_contour
         self._hf = self.w > wd.max()
+        # the template's plants on the dense grid (fixed: only K changes), for a direct margin check
+        # between and beyond the design frequencies
+        P = problem.plant.response(self.w, problem.template.params)
+        self._ratio_dense = P / P[:, :1]
+        self.M = None if problem.margin is None else float(np.min(np.atleast_1d(problem.margin)))
 
         # controls
         self.kind = widgets.Dropdown(options=list(ELEMENT_KINDS), value="lead", description="element",
@@ -245,15 +252,25 @@ class LoopShaper(Widget):
         self.dots.set_facecolors(np.where(self.met[:, None], [[0.2, 0.7, 0.3, 1]], [[0.85, 0.15, 0.15, 1]]))
         for lab, x, y in zip(self.dot_labels, pd_w, md):
             lab.xy = (x, y)
-        # U-contour: every loop value above the last design frequency must stay out of it
+        # U-contour: the universal high-frequency bound (conservative where the template is not yet a
+        # vertical segment); and the margin checked directly over the template on the whole grid
+        L_dense = 10 ** (mag / 20) * np.exp(1j * np.radians(phase))
         if self.u is not None:
-            Lhf = 10 ** (mag[self._hf] / 20) * np.exp(1j * np.radians(phase[self._hf]))
-            ok = self.u.satisfied(Lhf[None, :])[0]
+            ok = self.u.satisfied(L_dense[self._hf][None, :])[0]
             self.u_contour_ok = bool(ok.all())
             u_text = ("outside the U-contour above the design frequencies" if self.u_contour_ok else
-                      f"<b>enters the U-contour</b> at ω = {self.w[self._hf][~ok][0]:.3g} rad/s")
+                      f"inside the U-contour from ω = {self.w[self._hf][~ok][0]:.3g} rad/s")
         else:
             self.u_contour_ok, u_text = True, ""
+        if self.M is not None:
+            Lp = L_dense[:, None] * self._ratio_dense
+            Tmax = np.abs(Lp / (1 + Lp)).max(axis=1)
+            i = int(np.argmax(Tmax))
+            self.max_T, self.max_T_frequency = float(Tmax[i]), float(self.w[i])
+            colour = "green" if self.max_T <= self.M else "crimson"
+            u_text += (f"; <span style='color:{colour}'>max |T| over the template at all "
+                       f"{self.w.size} frequencies = {self.max_T:.3f} at {self.max_T_frequency:.3g} rad/s "
+                       f"(M = {self.M:g})</span>")
         try:
             Z = stability.closed_loop_rhp_poles(L)
             self.stable = Z == 0
