@@ -30,13 +30,18 @@ def explorer():
     return BoundExplorer()
 
 
-@pytest.mark.parametrize("w, phase, mag", [(1.0, -150.0, 8.0), (2.0, -140.0, -1.8), (0.5, -200.0, 31.0),
-                                           (10.0, -180.0, 2.0), (5.0, -100.0, -12.3)])
-def test_tracking_readout_matches_direct_evaluation(explorer, w, phase, mag):
-    explorer.spec.value = "tracking"
+def place(explorer, spec, w, phase, mag):
+    """Set the explorer's controls as a student would: spec, frequency, then L0's phase and gain."""
+    explorer.spec.value = spec
     explorer.frequency.value = w
     explorer.phase.value = phase
     explorer.mag.value = mag
+
+
+@pytest.mark.parametrize("w, phase, mag", [(1.0, -150.0, 8.0), (2.0, -140.0, -1.8), (0.5, -200.0, 31.0),
+                                           (10.0, -180.0, 2.0), (5.0, -100.0, -12.3)])
+def test_tracking_readout_matches_direct_evaluation(explorer, w, phase, mag):
+    place(explorer, "tracking", w, phase, mag)
     spread, top = direct(w, phase, mag)
     delta = float(specs.allowed_spread_db(T_U, T_L, [w])[0])
     assert explorer.spread_db == pytest.approx(spread, abs=1e-9)
@@ -56,10 +61,7 @@ def test_tracking_readout_matches_direct_evaluation(explorer, w, phase, mag):
 @pytest.mark.parametrize("w, phase, mag", [(0.1, -180.0, 10.0), (2.0, -180.0, 20.0), (100.0, -170.0, -30.0),
                                            (15.0, -220.0, -6.0)])
 def test_margin_readout_matches_direct_evaluation(explorer, w, phase, mag):
-    explorer.spec.value = "margin"
-    explorer.frequency.value = w
-    explorer.phase.value = phase
-    explorer.mag.value = mag
+    place(explorer, "margin", w, phase, mag)
     _, top = direct(w, phase, mag)
     m_db = 20 * np.log10(1.2)
     assert explorer.max_T_db == pytest.approx(top, abs=1e-9)

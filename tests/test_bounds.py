@@ -42,14 +42,15 @@ def random_L0(rng, n, on_grid):
     return 10 ** (rng.uniform(-50, 60, n) / 20) * np.exp(1j * np.radians(ph))
 
 
-def agree_away_from_edges(b, tpl, truth, rng, n=2000):
-    """satisfied() equals the brute-force truth wherever the truth does not change within ±0.02 dB."""
+def agree_away_from_edges(b, tpl, truth, rng, n=2000, edge_db=0.02, grids=(True, False)):
+    """satisfied() equals the brute-force truth wherever the truth does not change within ±edge_db,
+    for L0 at phases on the bound's grid and (by default) off it."""
     checked = 0
     for i in range(len(b.w)):
-        for on_grid in (True, False):
+        for on_grid in grids:
             L0 = random_L0(rng, n, on_grid)
             t = truth(i, L0)
-            firm = (t == truth(i, L0 * 10 ** (0.02 / 20))) & (t == truth(i, L0 * 10 ** (-0.02 / 20)))
+            firm = (t == truth(i, L0 * 10 ** (edge_db / 20))) & (t == truth(i, L0 * 10 ** (-edge_db / 20)))
             rows = np.ones((len(b.w), n), dtype=complex)
             rows[i] = L0
             got = b.satisfied(rows)[i]
@@ -120,14 +121,7 @@ def test_tracking_on_a_large_template_uses_the_outline():
     delta = specs.allowed_spread_db(T_U, T_L, tpl.w)
     rng = np.random.default_rng(6)
     # the outline reduction is exact up to its raster: compare away from edges by 0.1 dB
-    truth = spread_truth(tpl, delta)
-    for i in range(3):
-        L0 = random_L0(rng, 1500, True)
-        t = truth(i, L0)
-        firm = (t == truth(i, L0 * 10 ** (0.1 / 20))) & (t == truth(i, L0 * 10 ** (-0.1 / 20)))
-        rows = np.ones((3, 1500), dtype=complex)
-        rows[i] = L0
-        assert np.array_equal(b.satisfied(rows)[i][firm], t[firm])
+    assert agree_away_from_edges(b, tpl, spread_truth(tpl, delta), rng, n=1500, edge_db=0.1, grids=(True,)) > 3000
 
 
 def test_bisection_agrees_with_exact_where_single_valued():
@@ -186,13 +180,7 @@ def test_large_templates_are_reduced_exactly():
     for kind, make, W in [("margin", bounds.margin, 1.2), ("sensitivity", bounds.sensitivity, 0.7)]:
         b = make(tpl, W)
         truth = lambda i, L0: brute(kind, tpl, i, L0, W)  # noqa: E731
-        for i in range(3):
-            L0 = random_L0(rng, 3000, True)
-            t = truth(i, L0)
-            firm = (t == truth(i, L0 * 10 ** (0.1 / 20))) & (t == truth(i, L0 * 10 ** (-0.1 / 20)))
-            rows = np.ones((3, 3000), dtype=complex)
-            rows[i] = L0
-            assert np.array_equal(b.satisfied(rows)[i][firm], t[firm]), (kind, i)
+        assert agree_away_from_edges(b, tpl, truth, rng, n=3000, edge_db=0.1, grids=(True,)) > 6000
 
 
 def test_critical_fill_for_a_template_around_the_critical_point():
