@@ -7,6 +7,7 @@ T_U(s) = 0.6584(s + 30)/(s² + 4s + 19.752) and T_L(s) = 120/((s + 3)(s + 4)(s +
 import control
 import numpy as np
 
+from .. import shaping
 from ..problem import Problem
 from ..uncertainty import UncertainPlant
 
@@ -31,6 +32,15 @@ def template(method: str = "edges", n: int = 4):
     return plant.template(frequencies, method, n=n)
 
 
-#: The design problem: templates and bounds are built on first use and cached.
+#: The design problem: templates (16 points on every edge of the box: 4 points miss the worst
+#: plant of some controllers at 5 rad/s, see chapter 06) and bounds, built on first use and cached.
 problem = Problem(plant, frequencies, margin=margin, tracking=(tracking_upper, tracking_lower),
-                  tracking_max_frequency=tracking_max_frequency)
+                  tracking_max_frequency=tracking_max_frequency, n=16)
+
+#: The course's manual design (chapter 06): K(s) = 11.25 (1 + s/3.5)/(1 + s/800)², as shaping elements.
+controller_elements = [shaping.gain(11.25), shaping.real_zero(3.5), shaping.real_pole(800.0), shaping.real_pole(800.0)]
+#: The same controller as a TransferFunction.
+controller = shaping.controller(controller_elements)
+#: The course's prefilter, fitted into the allowed band with :func:`qftedu.prefilter.fit` (order 2)
+#: and rounded: F(s) = 1/(s²/ω_f² + 2ζ_f s/ω_f + 1), ω_f = 5.582 rad/s, ζ_f = 1.105.
+prefilter = 1 / (_s ** 2 / 5.582 ** 2 + 2 * 1.105 * _s / 5.582 + 1)
