@@ -36,8 +36,8 @@ class Element:
         return np.polyval(self.num, s) / np.polyval(self.den, s)
 
     def __str__(self):
-        args = ", ".join(f"{k}={v:g}" if isinstance(v, (int, float)) else f"{k}={v}" for k, v in self.params.items())
-        return f"{self.kind}({args})"
+        args = [("rhp" if v else None) if isinstance(v, bool) else f"{k}={v:g}" for k, v in self.params.items()]
+        return f"{self.kind}({', '.join(a for a in args if a)})"
 
 
 def _positive(value, name, kind):
