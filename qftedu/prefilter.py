@@ -94,11 +94,12 @@ def fit(w, band_db, order: int = 2):
         if best is None or r.cost < best.cost:
             best = r
     g = 20 * np.log10(np.abs(model(best.x)))
-    out = (g < f_lo - 1e-9) | (g > f_hi + 1e-9)
-    if out.any():
-        i = int(np.argmax(out))
-        raise ValueError(f"an order-{order} prefilter cannot stay in the band at ω = {w[i]:g} rad/s "
-                         f"({g[i]:.2f} dB, band {f_lo[i]:.2f} … {f_hi[i]:.2f} dB); try order={order + 1}")
+    miss = np.maximum(f_lo - g, g - f_hi)  # dB outside the band (positive) at each frequency
+    if np.any(miss > 1e-9):
+        i = int(np.argmax(miss))
+        raise ValueError(f"an order-{order} prefilter cannot stay in the band: its best fit is {miss[i]:.4g} dB "
+                         f"outside at ω = {w[i]:g} rad/s ({g[i]:.4f} dB, band {f_lo[i]:.4f} … {f_hi[i]:.4f} dB); "
+                         f"try order={order + 1}")
     s = control.tf("s")
     if order == 1:
         return 1 / (s / np.exp(best.x[0]) + 1)

@@ -2,7 +2,8 @@
 from .bound_explorer import BoundExplorer
 from .loop_shaper import LoopShaper
 from .nichols_explorer import NicholsExplorer
+from .prefilter_designer import PrefilterDesigner
 from .stability_explorer import PRESETS, StabilityExplorer
 from .template_explorer import TemplateExplorer
 
-__all__ = ["NicholsExplorer", "StabilityExplorer", "PRESETS", "TemplateExplorer", "BoundExplorer", "LoopShaper"]
+__all__ = ["NicholsExplorer", "StabilityExplorer", "PRESETS", "TemplateExplorer", "BoundExplorer", "LoopShaper", "PrefilterDesigner"]
