@@ -7,7 +7,8 @@ checks, over a dense frequency grid and over the box's vertices, edges and rando
 * tracking: B_L ≤ |F·T_p| ≤ B_U (or, without F, the spread of |T_p| against δ), for ω up to the
   tracking limit;
 * robust margin: |T_p| ≤ M;
-* sensitivity: |1/(1 + L_p)| ≤ W_s, when given;
+* sensitivity |1/(1 + L_p)| ≤ W_s, input disturbance |P/(1 + L_p)| ≤ W_i and control effort
+  |K/(1 + L_p)| ≤ W_u, when given;
 * robust stability of every sampled plant, by the Nichols-chart rule and by closed-loop poles;
 
 and reports the worst excess of each spec (dB; negative = met with that much to spare), with the
@@ -127,6 +128,13 @@ def validate(problem, K, F=None, w=None, n_random: int = 300, seed: int = 0, che
         worst("margin |T|", Tdb - 20 * np.log10(_on_grid(problem.margin, w, "M"))[:, None])
     if problem.sensitivity is not None:
         worst("sensitivity |S|", 20 * np.log10(np.abs(1 / (1 + L)) / _on_grid(problem.sensitivity, w, "W")[:, None]))
+    if problem.input_disturbance is not None:
+        worst("input disturbance |P S|",
+              20 * np.log10(np.abs(P / (1 + L)) / _on_grid(problem.input_disturbance, w, "W")[:, None]))
+    if problem.control_effort is not None:
+        Kw = frequency_response(K, w)[:, None]
+        worst("control effort |K S|",
+              20 * np.log10(np.abs(Kw / (1 + L)) / _on_grid(problem.control_effort, w, "W")[:, None]))
     if check_stability:
         for j in range(n):
             p = {k: float(v[j]) for k, v in params.items()}

@@ -53,3 +53,18 @@ def test_step_responses_shape_and_final_value():
     t, Y = analysis.step_responses(horowitz.problem, G, F, t=np.linspace(0, 6, 601), n_random=5)
     assert Y.shape == (1 + 4 + 5, 601)
     np.testing.assert_allclose(Y[:, -1], 1.0, atol=0.02)
+
+
+def test_disturbance_and_effort_specs_against_direct_evaluation():
+    from qftedu import Problem
+    pr = Problem(horowitz.plant, horowitz.frequencies, margin=1.2, sensitivity=2.0, input_disturbance=0.05,
+                 control_effort=1e4)
+    rep = analysis.validate(pr, horowitz.controller, n_random=20, check_stability=False)
+    params = analysis.samples(horowitz.plant, 20)
+    w = rep.frequencies
+    P = horowitz.plant.response(w, params)
+    Kw = np.array([complex(horowitz.controller(1j * x)) for x in w])[:, None]
+    S = 1 / (1 + Kw * P)
+    for spec, value, W in (("sensitivity |S|", S, 2.0), ("input disturbance |P S|", P * S, 0.05),
+                           ("control effort |K S|", Kw * S, 1e4)):
+        assert rep.excess(spec) == pytest.approx(20 * np.log10(np.abs(value).max() / W), abs=1e-9)
