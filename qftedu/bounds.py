@@ -40,7 +40,7 @@ class InfeasibleSpecError(ValueError):
 
 
 def _db(x):
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):
         return 20.0 * np.log10(x)
 
 
@@ -55,6 +55,18 @@ def _forbidden(a, b, c, cos_phi, offset_db):
     the (at most two) forbidden intervals in dB of |L0|, NaN where absent, ±inf for unbounded.
     """
     B = b * cos_phi
+    if np.all(np.asarray(a) > 0) and np.all(np.asarray(c) > 0):
+        # the common case (margin M > 1, sensitivity W > 1): both roots share the sign of −B, so
+        # there is one forbidden interval, between two positive roots, where B < 0 and disc > 0
+        disc = B * B - 4 * a * c
+        ok = (disc > 0) & (B < 0)
+        q = -0.5 * (B - np.sqrt(np.where(ok, disc, 0.0)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r1, r2 = q / a, c / q
+        lo = np.where(ok, _db(np.minimum(r1, r2)) - offset_db, np.nan)
+        hi = np.where(ok, _db(np.maximum(r1, r2)) - offset_db, np.nan)
+        nan = np.full(B.shape, np.nan)
+        return lo, hi, nan, nan
     a = np.broadcast_to(a, B.shape)
     c = np.broadcast_to(c, B.shape)
     off = np.broadcast_to(offset_db, B.shape)
