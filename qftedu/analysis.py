@@ -92,14 +92,15 @@ def validate(problem, K, F=None, w=None, n_random: int = 300, seed: int = 0, che
     ten times the highest) and the plants of :func:`samples`. Returns a :class:`Report`.
     A margin or sensitivity weight given as an array over the design frequencies is held at its
     strictest value between them; give a TransferFunction weight for a frequency-dependent check."""
-    as_siso(K, "K")
+    Kr = as_siso(K, "K", allow_improper=True)  # an ideal PID is improper; K·P must not be
     plant = problem.plant
     wd = problem.frequencies
     w = np.geomspace(wd.min() / 10, wd.max() * 10, 400) if w is None else np.asarray(w, dtype=float)
     params = samples(plant, n_random, seed=seed)
     n = len(next(iter(params.values())))
     P = plant.response(w, params)                       # (n_w, n)
-    L = frequency_response(K, w)[:, None] * P
+    Kw = Kr(1j * w)[:, None]
+    L = Kw * P
     T = L / (1 + L)
     Tdb = 20 * np.log10(np.abs(T))
     rep = Report(n_plants=n, frequencies=w)
@@ -132,7 +133,6 @@ def validate(problem, K, F=None, w=None, n_random: int = 300, seed: int = 0, che
         worst("input disturbance |P S|",
               20 * np.log10(np.abs(P / (1 + L)) / _on_grid(problem.input_disturbance, w, "W")[:, None]))
     if problem.control_effort is not None:
-        Kw = frequency_response(K, w)[:, None]
         worst("control effort |K S|",
               20 * np.log10(np.abs(Kw / (1 + L)) / _on_grid(problem.control_effort, w, "W")[:, None]))
     if check_stability:

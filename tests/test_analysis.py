@@ -68,3 +68,12 @@ def test_disturbance_and_effort_specs_against_direct_evaluation():
     for spec, value, W in (("sensitivity |S|", S, 2.0), ("input disturbance |P S|", P * S, 0.05),
                            ("control effort |K S|", Kw * S, 1e4)):
         assert rep.excess(spec) == pytest.approx(20 * np.log10(np.abs(value).max() / W), abs=1e-9)
+
+
+def test_an_ideal_pid_is_validated():
+    """An ideal PID is improper; the loop K·P is not, and validation takes it."""
+    K = (3.89 * s ** 2 + 7.03 * s + 0.1) / s
+    rep = analysis.validate(horowitz.problem, K, n_random=10, check_stability=True)
+    params = analysis.samples(horowitz.plant, 10)
+    assert 20 * np.log10(direct_max_T(K, rep.frequencies, params) / 1.2) == pytest.approx(rep.excess("margin |T|"), abs=1e-9)
+    assert not rep.unstable
