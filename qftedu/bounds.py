@@ -202,12 +202,16 @@ class BoundSet:
         period = 360.0
         return lo + np.mod(phase_deg - lo, period) if hi - lo >= period - 1e-9 else phase_deg
 
+    def grid_index(self, phase_deg):
+        """Index of the nearest grid phase for each phase (degrees, wrapped into the grid's window)."""
+        ph = self._wrap(np.asarray(phase_deg, dtype=float))
+        step = self.phases[1] - self.phases[0]
+        return np.clip(np.rint((ph - self.phases[0]) / step).astype(int), 0, self.phases.size - 1)
+
     def forbidden_at(self, i: int, phase_deg, mag_db):
         """True where (phase_deg, mag_db) of L0 lies inside a forbidden band of frequency ``i``,
         for phases on the grid (others are rounded to the nearest grid phase)."""
-        ph = self._wrap(np.asarray(phase_deg, dtype=float))
-        step = self.phases[1] - self.phases[0]
-        j = np.clip(np.rint((ph - self.phases[0]) / step).astype(int), 0, self.phases.size - 1)
+        j = self.grid_index(phase_deg)
         m = np.asarray(mag_db, dtype=float)[..., None]
         inside = (self.lo[i][j] < m) & (m < self.hi[i][j])
         return np.any(inside, axis=-1)
@@ -246,11 +250,9 @@ class BoundSet:
         L = L0[:, None] if one else L0
         if L.shape[0] != self.w.size:
             raise ValueError(f"L0 must have one row per design frequency ({self.w.size}), got shape {L0.shape}")
-        step = self.phases[1] - self.phases[0]
         out = np.empty(L.shape)
         for i in range(self.w.size):
-            ph = self._wrap(np.angle(L[i], deg=True))
-            j = np.clip(np.rint((ph - self.phases[0]) / step).astype(int), 0, self.phases.size - 1)
+            j = self.grid_index(np.angle(L[i], deg=True))
             m = _db(np.abs(L[i]))[:, None]
             lo, hi = self.lo[i][j], self.hi[i][j]
             with np.errstate(invalid="ignore"):

@@ -142,7 +142,10 @@ def infinite_gain_arcs(L):
     One for ν poles at the origin (ω = 0, from arg K0 to arg K0 − ν·90°) and one for each
     imaginary-axis pole pair ±jω0 (−180° per multiplicity). Phases in degrees.
     """
-    lp = _loop(L)
+    return _arcs(_loop(L))
+
+
+def _arcs(lp: _Loop):
     arcs = []
     if lp.nu > 0:
         a0 = 0.0 if lp.c0 > 0 else -180.0
@@ -244,7 +247,7 @@ def critical_line_crossings(L):
     out = []
     # start: integrator arc, or L(0) on a line
     start_phase = float(phase_deg(r, np.array([0.0]))[0]) if lp.nu <= 0 else None
-    arcs = infinite_gain_arcs(r)
+    arcs = _arcs(lp)
     if lp.nu > 0:
         _, a0, a1 = arcs.pop(0)
         out += _arc(a0, a1, 0.0)

@@ -64,7 +64,6 @@ class Rational:
         return float(self.num[0] / self.den[0])
 
 
-
 def _strip(c: np.ndarray) -> np.ndarray:
     c = np.atleast_1d(np.asarray(c, dtype=float))
     nz = np.flatnonzero(c)

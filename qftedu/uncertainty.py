@@ -119,9 +119,8 @@ class Template:
     def at(self, i) -> "Template":
         """The template at the frequencies selected by index/slice/mask ``i``."""
         idx = np.atleast_1d(np.arange(self.w.size)[i])
-        params = None if self.params is None else self.params
         rel = None if self._rel is None else self._rel[idx]
-        return Template(self.w[idx], self.points[idx], self.nominal, params, self.nominal_phase_deg[idx], rel)
+        return Template(self.w[idx], self.points[idx], self.nominal, self.params, self.nominal_phase_deg[idx], rel)
 
     def _with_columns(self, cols_per_freq) -> "Template":
         """A template keeping, at each frequency, the given columns (nominal first, padded by repeats)."""

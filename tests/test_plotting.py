@@ -39,3 +39,12 @@ def test_compress_keeps_direction_and_inner_points():
     assert c[0] == z[0]
     np.testing.assert_allclose(np.angle(c), np.angle(z))
     np.testing.assert_allclose(np.abs(c[1:]), 2 * (1 + np.log(np.abs(z[1:]) / 2)))
+
+
+def test_nyquist_data_is_the_frequency_response_and_its_mirror(s):
+    L = 4 / ((s + 1) * (s + 2))
+    w = np.array([0.1, 1.0, 5.0])
+    pos, neg = plotting.nyquist_data(L, w=w)
+    direct = np.array([complex(L(1j * x)) for x in w])
+    np.testing.assert_allclose(pos, direct)
+    np.testing.assert_allclose(neg, np.conj(direct))

@@ -144,3 +144,19 @@ def test_template_phase_is_continuous_beyond_180_degrees():
     exact = [phase_deg(plant.tf(c=c), np.array([1.0]))[0] for c in tpl.params["c"]]
     np.testing.assert_allclose(tpl.phase_deg[0], exact, atol=1e-6)
     assert tpl.phase_deg[0].min() < -350
+
+
+def test_additive_disk_uncertainty():
+    s = control.tf("s")
+    P0 = 2 / (s + 1)
+    w = np.array([0.5, 3.0])
+    W = 0.2 * np.abs(systems_response(P0, w))
+    tpl = DiskUncertainty(P0, W, "additive").template(w, n=16, rings=2)
+    dist = np.abs(tpl.points[:, 1:] - tpl.nominal_values[:, None])
+    np.testing.assert_allclose(np.unique(np.round(dist / W[:, None], 12)), [0.5, 1.0])
+    with pytest.raises(ValueError, match="contains P = 0"):
+        DiskUncertainty(P0, 3.0, "additive").template([1.0])
+
+
+def systems_response(G, w):
+    return np.array([complex(G(1j * x)) for x in w])

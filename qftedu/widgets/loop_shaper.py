@@ -71,6 +71,7 @@ class LoopShaper(Widget):
         self.bounds = problem.bounds
         self.u = problem.u_contour
         self._hf = self.w > wd.max()
+        self._design = np.searchsorted(self.w, wd)  # the design frequencies' places on the grid
         # the template's plants on the dense grid (fixed: only K changes), for a direct margin check
         # between and beyond the design frequencies
         P = problem.plant.response(self.w, problem.template.params)
@@ -246,7 +247,7 @@ class LoopShaper(Widget):
         self.L0_design = shaping.response(self.elements, wd) * self.P0_design
         self.met = self.bounds.satisfied(self.L0_design)
         self.clearance_db = self.bounds.clearance_db(self.L0_design)
-        pd, md = nichols.nichols_coordinates(L, wd)
+        pd, md = phase[self._design], mag[self._design]
         pd_w = np.mod(pd + 360.0, 360.0) - 360.0  # drawn in −360…0
         self.dots.set_offsets(np.c_[pd_w, md])
         self.dots.set_facecolors(np.where(self.met[:, None], [[0.2, 0.7, 0.3, 1]], [[0.85, 0.15, 0.15, 1]]))
