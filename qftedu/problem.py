@@ -25,11 +25,14 @@ class Problem:
         to ``tracking_max_frequency`` rad/s
     sensitivity, input_disturbance, control_effort : weights W (number, array or TF), optional
     template_method, n : how :meth:`UncertainPlant.template` samples the family
+    margin_frequencies : extra frequencies (rad/s) where only the margin spec is imposed (the
+        margin holds at every frequency; bounds at the design frequencies alone leave gaps that an
+        optimiser finds)
     """
 
     def __init__(self, plant: UncertainPlant, frequencies, margin=None, tracking=None,
                  tracking_max_frequency=np.inf, sensitivity=None, input_disturbance=None,
-                 control_effort=None, template_method: str = "edges", n: int = 4):
+                 control_effort=None, template_method: str = "edges", n: int = 4, margin_frequencies=None):
         if not isinstance(plant, UncertainPlant):
             raise TypeError(f"plant must be an UncertainPlant, got {type(plant).__name__}")
         self.plant = plant
@@ -41,6 +44,12 @@ class Problem:
         self.input_disturbance = input_disturbance
         self.control_effort = control_effort
         self.template_method, self.n = template_method, n
+        mf = np.zeros(0) if margin_frequencies is None else np.asarray(margin_frequencies, dtype=float).ravel()
+        if np.any(~np.isfinite(mf)) or np.any(mf <= 0):
+            raise ValueError("margin_frequencies must be positive and finite (rad/s)")
+        if mf.size and margin is None:
+            raise ValueError("margin_frequencies given without a margin spec")
+        self.margin_frequencies = np.sort(mf)
         if all(x is None for x in (margin, tracking, sensitivity, input_disturbance, control_effort)):
             raise ValueError("a problem needs at least one specification")
 
@@ -60,6 +69,11 @@ class Problem:
         tpl, out = self.template, {}
         if self.margin is not None:
             out["margin"] = bounds.margin(tpl, self.margin)
+            if self.margin_frequencies.size:
+                extra = self.plant.template(self.margin_frequencies, self.template_method, n=self.n)
+                M = self.margin if hasattr(self.margin, "num") else float(np.min(self.margin))
+                out["margin"] = bounds.combine(out["margin"], bounds.margin(extra, M))
+                out["margin"].kind = "margin"
         if self.tracking is not None:
             mask = self.frequencies <= self.tracking_max_frequency
             if mask.any():
