@@ -261,9 +261,10 @@ def fixed_structure(bounds, nominal, structure: str = "pid", poles=None, u_conto
     structure : ``"pi"``, ``"pid"``, ``"pdd2"`` or ``"lead-lag"`` (see :func:`structure`).
     poles : the fixed pole frequencies (rad/s) of a lead-lag: a pair, or a list of pairs to search.
     u_contour : the U-contour (``Problem.u_contour``), to be respected at every frequency above the
-        bounds' highest. It is imposed at 12 frequencies over the next three decades; the optimum is
+        bounds' highest. It is imposed at 31 frequencies over the next six decades; the optimum is
         then checked on 600 frequencies over six decades, and any frequency where the loop enters
-        the contour is added and the search repeated (up to five times). Without it nothing stops
+        the contour is added and the search repeated (up to five times). By the end of those six
+        decades the loop must be below the contour (its crossover inside the checked range). Without it nothing stops
         the optimum from buying a small asymptotic gain with a crossover beyond the last bound.
     phase_step_deg : grid step of the prescribed controller phases (degrees, over (−90°, 90°) for
         a PI and PID; (−180°, 180°) otherwise).
@@ -320,10 +321,18 @@ def _search_u(st, bounds, u, P0, phase_step_deg, phase_frequencies, candidates, 
     top = bounds.w.max()
     if phase_frequencies is None:
         phase_frequencies = bounds.w[np.unique(np.linspace(0, bounds.w.size - 1, 3).round().astype(int))]
-    w_hf = np.geomspace(2 * top, 1e3 * top, 12)
+    w_hf = np.geomspace(2 * top, 1e6 * top, 31)
     w_check = np.geomspace(top, 1e6 * top, 601)[1:]
+    # and by the end of that range the loop must have dropped below the contour (a crossover there
+    # or beyond, where no bound is checked, is no design)
+    from ..bounds import BoundSet
+
+    floor = float(np.nanmin(np.where(np.isfinite(u.lo[0]), u.lo[0], np.nan)))
+    n_phi = u.phases.size
+    below = BoundSet("roll-off", [w_check[-1]], u.phases, [np.full((n_phi, 1), floor)], [np.full((n_phi, 1), np.inf)],
+                     lambda i, L0: 20 * np.log10(np.abs(L0)) <= floor)
     for _ in range(6):
-        res = _search(st, combine(bounds, u_contour_at(u, w_hf)), P0, phase_step_deg, phase_frequencies,
+        res = _search(st, combine(bounds, u_contour_at(u, w_hf), below), P0, phase_step_deg, phase_frequencies,
                       candidates, refine)
         bad = w_check[~u._direct(0, frequency_response(res.K * P0, w_check))]
         if not bad.size:
