@@ -48,6 +48,7 @@ def zh_pid():
 
 
 def test_zolotas_halikias_pid_meets_every_spec_by_brute_force(zh_pid):
+    assert zh_pid.feasible <= zh_pid.directions
     p = zh_pid.params
     margin, spread, unstable = _brute_force_zh(p["kp"], p["ki"], p["kd"])
     assert margin <= 1e-3 and spread <= 1e-3 and unstable == 0
@@ -57,10 +58,11 @@ def test_zolotas_halikias_pid_against_the_published_pids(zh_pid):
     kd = zh_pid.params["kd"]
     # at least as good as the PID published as optimal (k_d = 3.89), within 10 % of it ...
     assert 0.9 * zh.published_pid[2] <= kd <= zh.published_pid[2]
-    # ... and as good as the second published PID (k_d = 3.53, on the bound at 30 rad/s), which
-    # the brute force shows is feasible: the published "optimum" is not the least k_d
+    # ... and as good as the second published PID (k_d = 3.53, "on the bound at 30 rad/s"): by
+    # brute force it misses the tracking spec there by only 0.024 dB, so the least k_d is near 3.53
+    # and the PID published as optimal (3.89) is not
     m, s_, u = _brute_force_zh(*[zh.published_pid_alt[i] for i in (0, 1, 2)])
-    assert m <= 0 and s_ <= 0.03 and u == 0
+    assert m <= 0 and 0 < s_ <= 0.03 and u == 0
     assert kd <= 1.01 * zh.published_pid_alt[2]
     # both published PIDs meet the specs: the published optimum is not cheaper than ours
     m, s_, u = _brute_force_zh(*zh.published_pid)
@@ -179,3 +181,15 @@ def test_errors(s):
     # a PI cannot keep this type-2 loop out of the U-contour: the loop tends to −180°
     with pytest.raises(ValueError, match="U-contour|meets every bound"):
         fixed_structure(B, P0, "pi", u_contour=zh.problem.u_contour)
+
+
+def test_roll_off_makes_an_ideal_controller_proper_and_changes_little_below_crossover(s):
+    K = fx.structure("pdd2").tf([17.0, 42.0, 0.5])
+    Kr = fx.roll_off(K, crossover=50.0)
+    assert len(Kr.den[0][0]) == len(Kr.num[0][0])               # proper: biproper here
+    w = np.geomspace(0.01, 50, 200)
+    ratio = Kr(1j * w) / K(1j * w)
+    assert np.max(np.abs(20 * np.log10(np.abs(ratio)))) < 0.5 and np.max(np.abs(np.angle(ratio, deg=True))) < 12
+    assert fx.roll_off(1 / (s + 1), 10.0) is not None
+    with pytest.raises(ValueError, match="crossover"):
+        fx.roll_off(K, crossover=0)

@@ -149,3 +149,18 @@ def test_non_minimum_phase_plant(s):
         assert np.all(np.roots(np.polyadd(L.num[0][0], L.den[0][0])).real < 0)
         Lw = L(1j * w)
         assert np.abs(Lw / (1 + Lw)).max() <= 1.4 * 1.001
+
+
+def test_unstable_plant_is_reported_not_covered(s):
+    """The LP shapes gain and phase, not encirclements: on an unstable plant it can lose the
+    encirclement the closed loop needs, and says so instead of returning an unstable design."""
+    plant = qftedu.UncertainPlant(lambda s, k, a: k / ((s - a) * (s + 10)), k=(20.0, 40.0), a=(0.5, 1.0))
+    pr = qftedu.Problem(plant, [0.1, 0.3, 1, 2, 5], margin=1.4, tracking=(1.2 / (s / 3 + 1), 1 / (s / 2 + 1) ** 2),
+                        tracking_max_frequency=5, n=6, margin_frequencies=np.geomspace(0.05, 200, 30))
+    try:
+        K = lp.linear_program(pr.bounds, pr.nominal, u_contour=pr.u_contour)
+    except ValueError as err:
+        assert "unstable" in str(err) and "encirclements" in str(err)
+    else:   # if it does return, the design must be stable (closed-loop roots)
+        L = K * pr.nominal
+        assert np.all(np.roots(np.polyadd(L.num[0][0], L.den[0][0])).real < 0)

@@ -34,7 +34,7 @@ from .. import stability
 from ..systems import as_siso, frequency_response
 
 __all__ = ["fixed_structure", "FixedStructureResult", "Structure", "structure", "STRUCTURES",
-           "scale_for_bounds_db", "u_contour_at"]
+           "scale_for_bounds_db", "u_contour_at", "roll_off", "stable_parameters"]
 
 STRUCTURES = ("pi", "pid", "pdd2", "lead-lag")
 
@@ -80,13 +80,27 @@ class Structure:
         return control.tf(num, list(self.denominator))
 
 
+def roll_off(K, crossover: float, decades: float = 1.0) -> control.TransferFunction:
+    """K made proper for simulation: K/(τs + 1)^n, n the excess of zeros over poles of K, with
+    1/τ ``decades`` decades above ``crossover`` (rad/s). A PID or PDD2 is ideal (improper); the
+    roll-off changes the loop by less than 0.5 dB and 6°·n below the crossover for one decade."""
+    num, den = np.trim_zeros(np.asarray(K.num[0][0], float), "f"), np.trim_zeros(np.asarray(K.den[0][0], float), "f")
+    n = num.size - den.size
+    if not crossover > 0 or not decades > 0:
+        raise ValueError(f"crossover (rad/s) and decades must be positive, got {crossover} and {decades}")
+    if n <= 0:
+        return K
+    tau = 1.0 / (crossover * 10 ** decades)
+    return K * control.tf([1.0], [tau, 1.0]) ** n
+
+
 def structure(name: str, poles=None) -> Structure:
     """The :class:`Structure` called ``name``:
 
     * ``"pi"``: k_p + k_i/s = (k_p s + k_i)/s;
     * ``"pid"``: k_p + k_i/s + k_d s = (k_d s² + k_p s + k_i)/s (ideal, improper);
     * ``"pdd2"``: k_p + k_d s + k_d2 s² (improper: for simulation cascade it with a roll-off
-      1/(τs + 1)², τ a decade or more above the crossover);
+      1/(τs + 1)², 1/τ a decade or more above the crossover: :func:`roll_off`);
     * ``"lead-lag"``: (b_0 + b_1 s + b_2 s²)/((1 + s/p_1)(1 + s/p_2)) with the poles ``poles`` =
       (p_1, p_2) rad/s fixed (one pole: (b_0 + b_1 s)/(1 + s/p_1), a lead or a lag).
     """
@@ -190,8 +204,8 @@ def _climb(lo, hi, lam):
     return lam
 
 
-def _exact_scale(ok, x, steps_db=(0.0, 0.003, 0.01, 0.03, 0.1, 0.3), tol_db=1e-4):
-    """The smallest gain above ``x`` (within 0.3 dB) meeting the exact check ``ok``: the bands were
+def _exact_scale(ok, x, steps_db=(0.0, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0), tol_db=1e-4):
+    """The smallest gain above ``x`` (within 1 dB) meeting the exact check ``ok``: the bands were
     read at the nearest grid phase, the loop's true phase is off the grid by up to half a step."""
     prev = None
     for d in steps_db:
@@ -207,8 +221,11 @@ def _exact_scale(ok, x, steps_db=(0.0, 0.003, 0.01, 0.03, 0.1, 0.3), tol_db=1e-4
     return None
 
 
-def _stable(st: Structure, X, P0) -> np.ndarray:
-    """Closed-loop stability of every parameter set (rows of X): roots of d_K·d_P + n_K·n_P."""
+def stable_parameters(st: Structure, X, P0) -> np.ndarray:
+    """Closed-loop stability of every parameter set (rows of X) on the plant P0 (a Rational or
+    TransferFunction), all at once: every root of d_K·d_P + n_K·n_P (companion-matrix eigenvalues)
+    with real part below −10⁻⁶ of its modulus (a loop on the edge of stability is not accepted)."""
+    P0 = as_siso(P0, "nominal")
     num, den = np.asarray(P0.num, float), np.asarray(P0.den, float)
     nK = st.numerator(X)
     base = np.polymul(st.denominator, den)
@@ -225,9 +242,11 @@ def _stable(st: Structure, X, P0) -> np.ndarray:
     comp = np.zeros((good.size, deg - 1, deg - 1))
     comp[:, 0, :] = -Cn[:, 1:]
     comp[:, np.arange(1, deg - 1), np.arange(deg - 2)] = 1.0
-    out[good] = np.all(np.linalg.eigvals(comp).real < 0, axis=1)
+    r = np.linalg.eigvals(comp)
+    out[good] = np.all(r.real < -1e-6 * np.abs(r), axis=1)
     for k in np.flatnonzero(~lead):    # degree drops: roots of the trimmed polynomial
-        out[k] = bool(np.all(np.roots(np.trim_zeros(C[k], "f")).real < 0))
+        rk = np.roots(np.trim_zeros(C[k], "f"))
+        out[k] = bool(np.all(rk.real < -1e-6 * np.abs(rk)))
     return out
 
 
@@ -368,10 +387,11 @@ def _search(st: Structure, bounds, P0, phase_step_deg, phase_frequencies, candid
         cost = st.asymptotic_gain(X) * 10 ** (lam_db / 20)
         feasible = np.flatnonzero(np.isfinite(cost))
         order = feasible[np.argsort(cost[feasible])]
+        n_dir = np.unique(feasible // 3).size       # directions with a feasible gain interval
         checked, found = 0, []
         for start in range(0, order.size, 4096):
             chunk = order[start:start + 4096]
-            for k in chunk[_stable(st, X[chunk] * 10 ** (lam_db[chunk, None] / 20), P0r)]:
+            for k in chunk[stable_parameters(st, X[chunk] * 10 ** (lam_db[chunk, None] / 20), P0r)]:
                 if checked >= limit or len(found) >= 5:
                     break
                 checked += 1
@@ -381,10 +401,10 @@ def _search(st: Structure, bounds, P0, phase_step_deg, phase_frequencies, candid
             if checked >= limit or len(found) >= 5:
                 break
         if not found:
-            return None, np.inf, feasible.size
+            return None, np.inf, n_dir
         gains = [float(st.asymptotic_gain(x)[0]) for x in found]
         i = int(np.argmin(gains))
-        return found[i], gains[i], feasible.size
+        return found[i], gains[i], n_dir
 
     x, gain, n_feasible = best(X, candidates)
     if x is None:

@@ -2,8 +2,9 @@
 from .bound_explorer import BoundExplorer
 from .loop_shaper import LoopShaper
 from .nichols_explorer import NicholsExplorer
+from .pid_explorer import PIDExplorer
 from .prefilter_designer import PrefilterDesigner
 from .stability_explorer import PRESETS, StabilityExplorer
 from .template_explorer import TemplateExplorer
 
-__all__ = ["NicholsExplorer", "StabilityExplorer", "PRESETS", "TemplateExplorer", "BoundExplorer", "LoopShaper", "PrefilterDesigner"]
+__all__ = ["NicholsExplorer", "StabilityExplorer", "PRESETS", "TemplateExplorer", "BoundExplorer", "LoopShaper", "PrefilterDesigner", "PIDExplorer"]
