@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.qftedu-installed
 ROOT_FLAG := $(if $(filter 0,$(shell id -u)),--allow-root,)
 
-.PHONY: lab test install clean
+.PHONY: lab test bench install clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -26,6 +26,10 @@ lab: install
 test: install
 	@MPLBACKEND=Agg $(BIN)/python -m pytest --nbval-lax --nbval-current-env tests chapters exercises; \
 	rc=$$?; if [ $$rc -eq 5 ]; then echo "pytest collected no tests: a failure" >&2; exit 1; fi; exit $$rc
+
+## make bench: the benchmarks (benchmarks/run.py): writes benchmarks/results.json and prints a table
+bench: install
+	@MPLBACKEND=Agg $(BIN)/python benchmarks/run.py $(BENCH)
 
 clean:
 	rm -rf $(VENV) .pytest_cache

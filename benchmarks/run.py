@@ -1,0 +1,181 @@
+"""The course's benchmarks: ``make bench`` runs this file and writes benchmarks/results.json as
+``{name: {"value": number, "unit": "...", "target": "..."}}`` and a table; the machine the figures
+come from is written to benchmarks/machine.json. Benchmarks are measurements, not tests: nothing
+here fails on a slow machine. Each timing is the median of several runs, after one warm-up run.
+
+Usage: python benchmarks/run.py [--quick] [NAME ...]   (--quick skips executing the course)
+"""
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+BENCHES = {}
+
+
+def bench(name, unit, target=""):
+    def deco(fn):
+        BENCHES[name] = (fn, unit, target)
+        return fn
+    return deco
+
+
+def median_time(fn, repeat=5, warmup=1):
+    for _ in range(warmup):
+        fn()
+    ts = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        ts.append(time.perf_counter() - t)
+    return statistics.median(ts)
+
+
+# ---- widgets ------------------------------------------------------------------------------------
+@bench("loopshaper_update_ms", "ms", "<= 30")
+def loopshaper_update_ms():
+    import matplotlib
+    matplotlib.use("Agg")
+    from qftedu.widgets import LoopShaper
+
+    ls = LoopShaper()
+    ls.problem.bounds  # noqa: B018 (built and cached at construction)
+    return 1e3 * median_time(ls.update, repeat=21)
+
+
+# ---- the core -----------------------------------------------------------------------------------
+@bench("bounds_vs_numpy_pass", "ratio", "<= 10")
+def bounds_vs_numpy_pass():
+    """Margin and sensitivity bounds for a 5,000-point template at 8 frequencies on the 1° phase
+    grid, then `satisfied` for the whole Nichols raster (361 phases × 200 magnitudes) at every
+    frequency; divided by one plain numpy pass evaluating |L/(1+L)| for every template point at
+    every grid phase (at the loop gain 0 dB): the floor any exact method pays."""
+    from qftedu import bounds
+    from qftedu.cases import horowitz
+
+    w = horowitz.frequencies
+    tpl = horowitz.plant.template(w, "random", n=5000)
+    phases = bounds.PHASES
+    mags = np.linspace(-60, 60, 200)
+    raster = (10 ** (mags[None, :] / 20) * np.exp(1j * np.radians(phases[:, None]))).ravel()
+
+    def ours():
+        b = bounds.combine(bounds.margin(tpl, 1.2), bounds.sensitivity(tpl, 2.0))
+        b.satisfied(np.tile(raster, (w.size, 1)))
+
+    rel = tpl.points / tpl.points[:, :1]
+    e = np.exp(1j * np.radians(phases))
+
+    def numpy_pass():
+        L = e[None, :, None] * rel[:, None, :]
+        np.abs(L / (1 + L))
+
+    return median_time(ours, repeat=3) / median_time(numpy_pass, repeat=3)
+
+
+@bench("lp_solve_200_s", "s", "< 1")
+def lp_solve_200_s():
+    """One LP of the Bryant–Halikias design: 200 log-gain variables, 74 bound frequencies."""
+    from qftedu.bounds import combine
+    from qftedu.cases import bryant_halikias as bh
+    from qftedu.shaping import LPModel, lp
+
+    pr = bh.problem
+    B = combine(pr.bounds, lp.u_contour_at(pr.u_contour, np.geomspace(pr.bounds.w.max() * 1.5, 2e5, 10)))
+    model = LPModel(B, pr.nominal, lp.default_grid(B), 0, 1, 40.0, 0.3, tail_high=pr.bounds.w.max())
+    L = bh.published_controller * pr.nominal
+    from qftedu.systems import frequency_response, phase_deg
+
+    m = 20 * np.log10(np.abs(frequency_response(L, B.w)))
+    phi = phase_deg(L, B.w)
+    win = np.stack([phi - 10, phi + 10], axis=1)
+    return median_time(lambda: model.solve(win, m, phi, np.zeros(B.w.size)), repeat=5)
+
+
+@bench("lp_design_s", "s")
+def lp_design_s():
+    """The whole LP design of the Bryant–Halikias problem: initial PID, sequential LP, realisation."""
+    from qftedu.cases import bryant_halikias as bh
+    from qftedu.shaping import linear_program
+
+    pr = bh.problem
+    return median_time(lambda: linear_program(pr.bounds, pr.nominal, u_contour=pr.u_contour), repeat=1, warmup=0)
+
+
+@bench("fixed_structure_pid_s", "s", "a few seconds")
+def fixed_structure_pid_s():
+    """The Zolotas–Halikias PID search (≈30,000 directions, refinement, U-contour)."""
+    from qftedu.cases import zolotas_halikias as zh
+    from qftedu.shaping import fixed_structure
+
+    pr = zh.problem
+    pr.bounds  # noqa: B018
+    return median_time(lambda: fixed_structure(pr.bounds, pr.nominal, "pid", u_contour=pr.u_contour,
+                                               phase_frequencies=zh.frequencies[[0, 2, 4]]), repeat=3)
+
+
+@bench("template_10_params_s", "s")
+def template_10_params_s():
+    """Templates of a ten-parameter plant at 8 frequencies: 2^10 vertices plus 4,000 random draws."""
+    import qftedu
+
+    names = [f"p{i}" for i in range(10)]
+
+    def model(s, p0, p1, p2, p3, p4, p5, p6, p7, p8, p9):
+        return p0 * (1 + p1 * s) / (s * (1 + p2 * s) * (1 + p3 * s + p4 * s ** 2)) * (p5 + p6 * s) / (p7 + p8 * s + p9 * s ** 2)
+
+    plant = qftedu.UncertainPlant(model, **{n: (1.0, 2.0) for n in names})
+    w = np.geomspace(0.1, 100, 8)
+    return median_time(lambda: (plant.template(w, "vertices"), plant.template(w, "random", n=4000)), repeat=3)
+
+
+@bench("course_execution_s", "s", "<= 300")
+def course_execution_s():
+    """Executing every chapter notebook from a fresh kernel (nbclient), one after another."""
+    import nbformat
+    from nbclient import NotebookClient
+
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    t = time.perf_counter()
+    for path in sorted((ROOT / "chapters").glob("*.ipynb")):
+        nb = nbformat.read(path, as_version=4)
+        NotebookClient(nb, timeout=600, kernel_name="python3",
+                       resources={"metadata": {"path": str(path.parent)}}).execute()
+    return time.perf_counter() - t
+
+
+def main(argv):
+    quick = "--quick" in argv
+    names = [a for a in argv if not a.startswith("--")] or list(BENCHES)
+    unknown = [n for n in names if n not in BENCHES]
+    if unknown:
+        raise SystemExit(f"unknown benchmark(s) {unknown}; known: {list(BENCHES)}")
+    if quick and "course_execution_s" in names and not [a for a in argv if not a.startswith("--")]:
+        names.remove("course_execution_s")
+    out_path = ROOT / "benchmarks" / "results.json"
+    results = json.loads(out_path.read_text()) if out_path.exists() else {}
+    print(f"{'benchmark':<26s} {'value':>12s}  unit   target")
+    for name in names:
+        fn, unit, target = BENCHES[name]
+        value = float(fn())
+        results[name] = {"value": round(value, 4), "unit": unit, "target": target}
+        print(f"{name:<26s} {value:12.4g}  {unit:<6s} {target}", flush=True)
+    out_path.write_text(json.dumps(results, indent=2) + "\n")
+    machine = {"platform": platform.platform(), "python": platform.python_version(),
+               "processor": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
+               "numpy": np.__version__}
+    (ROOT / "benchmarks" / "machine.json").write_text(json.dumps(machine, indent=2) + "\n")
+    print(f"written {out_path.relative_to(ROOT)} (machine: {machine['processor']}, {machine['cpus']} CPUs)")
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(ROOT))
+    main(sys.argv[1:])
