@@ -1,0 +1,133 @@
+"""Release and grading (qftedu.grading), on every exercise: the source gets full marks, its released
+version gets zero and keeps nothing of the solutions, a submission with an answer that raises and
+one that loops forever get partial marks within the timeout, a corrupted file gets its row with a
+reason, and an instructor's extra test counts."""
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import nbformat
+import pytest
+
+from qftedu import grading
+
+ROOT = Path(__file__).resolve().parent.parent
+EXERCISES = sorted((ROOT / "exercises").glob("[0-9][0-9]-*.ipynb"))
+TIMEOUT = 60.0   # seconds per cell for the honest submissions: far above the slowest exercise cell
+SHORT = 10.0     # for the one that loops forever: what its loop costs
+
+
+def _solutions(nb):
+    out = []
+    for cell in nb.cells:
+        m = cell.metadata.get("nbgrader", {})
+        if m.get("solution"):
+            src = cell.source
+            if "### BEGIN SOLUTION" in src:
+                src = src.split("### BEGIN SOLUTION", 1)[1].split("### END SOLUTION", 1)[0]
+            out += [ln.strip() for ln in src.splitlines() if len(ln.strip()) > 12]
+        if m.get("grade") and "### BEGIN HIDDEN TESTS" in cell.source:
+            hidden = cell.source.split("### BEGIN HIDDEN TESTS", 1)[1].split("### END HIDDEN TESTS", 1)[0]
+            out += [ln.strip() for ln in hidden.splitlines() if len(ln.strip()) > 12]
+    return out
+
+
+def _broken(src, path):
+    """The source with its first answer raising and its second looping forever."""
+    nb = nbformat.read(src, as_version=4)
+    answers = [c for c in nb.cells if c.metadata.get("nbgrader", {}).get("solution") and c.cell_type == "code"]
+    answers[0].source = "raise ValueError('a student bug')\n"
+    answers[1].source = "while True:\n    pass\n"
+    nbformat.write(nb, path)
+    return path
+
+
+def _rows(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+@pytest.mark.parametrize("exercise", EXERCISES, ids=lambda p: p.stem)
+def test_release_and_grade(exercise, tmp_path):
+    source = nbformat.read(exercise, as_version=4)
+    qs = grading.questions(source)
+    assert qs and all(p > 0 for _, p in qs)
+    total = sum(p for _, p in qs)
+    released = grading.release([exercise], tmp_path / "release")[0]
+    text = released.read_text()
+    for marker in ("BEGIN SOLUTION", "END SOLUTION", "HIDDEN TESTS"):
+        assert marker not in text
+    outside = "".join(c.source for c in source.cells if not c.metadata.get("nbgrader", {}).get("solution")
+                      and "HIDDEN TESTS" not in c.source)
+    for line in _solutions(source):
+        if line not in outside:       # a line of the solution that the question itself does not give
+            assert line not in text, f"released notebook keeps {line!r}"
+    rel = nbformat.read(released, as_version=4)
+    assert all(not c.get("outputs") for c in rel.cells if c.cell_type == "code")
+    corrupt = tmp_path / "corrupt.ipynb"
+    corrupt.write_text('{"cells": [ this is not json')
+    broken = _broken(exercise, tmp_path / "broken.ipynb")
+    out = tmp_path / "grades.csv"
+    res = subprocess.run([sys.executable, "-m", "qftedu.grading", "grade", str(exercise), str(exercise), str(released),
+                          str(corrupt), "--out", str(out), "--timeout", str(TIMEOUT), "--jobs", "2"],
+                         capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-2000:]
+    out2 = tmp_path / "grades-broken.csv"
+    res = subprocess.run([sys.executable, "-m", "qftedu.grading", "grade", str(exercise), str(broken),
+                          "--out", str(out2), "--timeout", str(SHORT)], capture_output=True, text=True, timeout=900)
+    assert res.returncode == 0, res.stderr[-2000:]
+    rows = _rows(out)
+    rows.insert(2, _rows(out2)[0])
+    assert [r["submission"] for r in rows] == [str(exercise), str(released), str(broken), str(corrupt)]
+    assert list(rows[0].keys()) == ["submission", *[q for q, _ in qs], "total", "max"]
+    full, zero, part, bad = rows
+    assert float(full["total"]) == total == float(full["max"])
+    assert float(zero["total"]) == 0
+    assert 0 < float(part["total"]) <= total - qs[0][1] - qs[1][1]
+    assert float(part[qs[0][0]]) == 0 and float(part[qs[1][0]]) == 0
+    assert float(bad["total"]) == 0
+    feedback = (tmp_path / "feedback")
+    fb = {p.name: p.read_text() for p in feedback.glob("*.txt")}
+    assert any("unreadable notebook" in t for t in fb.values())
+    assert any("Timeout" in t for t in fb.values()) and any("a student bug" in t for t in fb.values())
+    # the released notebook: its setup runs; only its (stubbed) answers and so its tests fail
+    rel_fb = [t for name, t in fb.items() if name.endswith(f"release_{exercise.stem}.txt")]
+    assert len(rel_fb) == 1
+    lines = rel_fb[0].splitlines()[1:]
+    assert all(ln.startswith("answer") and "NotImplementedError" in ln or ln.split(":")[0].endswith(("test", "_test"))
+               or "0/" in ln for ln in lines), lines
+
+
+def test_extra_tests_and_tampered_tests(tmp_path):
+    exercise = ROOT / "exercises" / "02-nichols-chart.ipynb"
+    source = nbformat.read(exercise, as_version=4)
+    q0 = grading.questions(source)[0][0]
+    # a submission that deletes the asserts of its test cells gains nothing: the exercise's tests run
+    nb = nbformat.read(exercise, as_version=4)
+    for c in nb.cells:
+        m = c.metadata.get("nbgrader", {})
+        if m.get("solution") and c.cell_type == "code":
+            c.source = "pass\n"
+        if m.get("grade") and not m.get("solution"):
+            c.source = "pass\n"
+    sub = tmp_path / "tampered.ipynb"
+    nbformat.write(nb, sub)
+    g = grading.grade_notebook(exercise, sub, timeout=TIMEOUT)
+    assert g.total == 0
+    # an instructor's extra test for the first question, failing on purpose, costs its points
+    extra = tmp_path / "extra"
+    extra.mkdir()
+    (extra / f"{q0}.py").write_text("assert False, 'instructor test'\n")
+    g = grading.grade_notebook(exercise, exercise, timeout=TIMEOUT, extra_tests=extra)
+    assert g.scores[q0] == 0 and g.total == g.max_total - g.max[q0]
+
+
+def test_release_rejects_a_notebook_without_graded_cells(tmp_path):
+    nb = nbformat.v4.new_notebook()
+    nb.cells.append(nbformat.v4.new_code_cell("x = 1"))
+    p = tmp_path / "plain.ipynb"
+    nbformat.write(nb, p)
+    with pytest.raises(ValueError, match="no graded cells"):
+        grading.release([p], tmp_path / "out")
