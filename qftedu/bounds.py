@@ -26,7 +26,7 @@ from .uncertainty import Template
 
 __all__ = [
     "BoundSet", "InfeasibleSpecError", "PHASES", "margin", "sensitivity", "input_disturbance",
-    "control_effort", "tracking", "tracking_bisection", "u_contour", "combine",
+    "control_effort", "tracking", "tracking_bisection", "u_contour", "combine", "bilinear",
 ]
 
 #: The default phase grid of the bounds: −360° … 0° in steps of 1° (361 phases).
@@ -573,6 +573,55 @@ def u_contour(M, plant=None, delta_db=None, w_high=None, phases=None, step_db=0.
     bs.kind = "u-contour"
     bs.delta_db = g_max - g_min
     return bs
+
+
+def bilinear(w, A, B, C, D, W, p0, phases=None, kind: str = "bilinear") -> BoundSet:
+    """Bounds for a spec of the bilinear form |(A + B·G)/(C + D·G)| ≤ W on a controller G, for
+    every member of a family (the coupling terms of sequential MIMO design, cascade loops, ...).
+
+    ``w``: frequencies (rad/s); ``A, B, C, D``: complex arrays (n_w, n_members), the spec's
+    coefficients for each member of the family at each frequency; ``W``: the bound (linear;
+    number, array over w, or TF); ``p0``: the nominal plant's response (n_w,), so that the bounds
+    are on the nominal loop L0 = G·p0. With L0 = x·e^{jφ}, δ = D/p0, β = B/p0 and
+    k = W²·C̄·δ − Ā·β, the spec holds where
+
+        (W²|δ|² − |β|²) x² + 2|k| cos(φ + arg k) x + W²|C|² − |A|² ≥ 0,
+
+    a quadratic in x at each phase, solved per member and united over the family as for the other
+    bounds. Margin is the case A = 0, B = C = D = p (tested).
+    """
+    w = np.atleast_1d(np.asarray(w, dtype=float))
+    arrs = [np.asarray(X, dtype=complex) for X in (A, B, C, D)]
+    arrs = [np.full((w.size, 1), X) if X.ndim == 0 else (X[:, None] if X.ndim == 1 else X) for X in arrs]
+    n = max(X.shape[1] for X in arrs)
+    A, B, C, D = (np.broadcast_to(X, (w.size, n)) for X in arrs)
+    p0 = np.asarray(p0, dtype=complex).reshape(-1)
+    if p0.size != w.size or np.any(p0 == 0) or np.any(~np.isfinite(p0)):
+        raise ValueError("p0 must be the nominal plant's (finite, non-zero) response at each frequency")
+    for name, X in zip("ABCD", (A, B, C, D)):
+        if np.any(~np.isfinite(X)):
+            raise ValueError(f"coefficient {name} is not finite at ω = {w[np.any(~np.isfinite(X), axis=1)][0]:g} rad/s")
+    Wv = weight_on(W, w, "W")
+    phases = PHASES if phases is None else np.asarray(phases, dtype=float)
+    phi = np.radians(phases)[:, None]
+    lo_all, hi_all = [], []
+    for i in range(w.size):
+        beta, delta = B[i] / p0[i], D[i] / p0[i]
+        W2 = Wv[i] ** 2
+        k = W2 * np.conj(C[i]) * delta - np.conj(A[i]) * beta
+        a = W2 * np.abs(delta) ** 2 - np.abs(beta) ** 2
+        c = W2 * np.abs(C[i]) ** 2 - np.abs(A[i]) ** 2
+        ints = _forbidden(a[None, :], 2 * np.abs(k)[None, :], c[None, :], np.cos(phi + np.angle(k)[None, :]), 0.0)
+        s_, e_ = _bands(ints, None, i, phases, False)
+        lo_all.append(s_)
+        hi_all.append(e_)
+
+    def direct(i, L0):
+        G = L0[:, None] / p0[i]
+        return np.all(np.abs(A[i] + B[i] * G) <= Wv[i] * np.abs(C[i] + D[i] * G) * (1 + 1e-12), axis=1)
+
+    _check_feasible(kind, w, lo_all, hi_all)
+    return BoundSet(kind, w, phases, lo_all, hi_all, direct, None, Wv)
 
 
 def combine(*bound_sets: BoundSet) -> BoundSet:

@@ -1,0 +1,241 @@
+"""Multivariable QFT by sequential loop closure (thesis §4.8).
+
+An uncertain m×m plant P(s) with a diagonal controller G = diag(g_1 … g_m) and prefilter
+F = diag(f_1 … f_m), closed loop T = (I + P G)⁻¹ P G F. The loops are designed one at a time: once
+the loops in a set c are closed, loop k sees the *effective plant*
+
+    p_k,eff = p_kk − P_k,c (I + G_c P_cc)⁻¹ G_c P_c,k,
+
+and every closed-loop entry is a bilinear (Möbius) function of g_k, because det(I + P G) and the
+cofactors of I + P G are affine in each g_k:
+
+    [(I + P G)⁻¹ P G]_ij = (A + B g_k)/(C + D g_k),
+
+so a coupling spec |T_ij| ≤ W is a bound of :func:`qftedu.bounds.bilinear` on the nominal loop of
+loop k, and the loop's own margin and tracking specs are the SISO bounds of the effective plants'
+template. Responses are numpy arrays with the frequency first and the matrix indices last:
+(n_w, n_plants, m, m).
+"""
+from __future__ import annotations
+
+import functools
+import inspect
+
+import control
+import numpy as np
+
+from . import bounds as _bounds
+from .uncertainty import Template, UncertainPlant
+
+__all__ = ["UncertainMIMOPlant", "closed_loop", "effective_plant", "mobius_coefficients",
+           "effective_template", "coupling_bounds", "closed_loop_poles", "is_stable", "diagonal"]
+
+
+class UncertainMIMOPlant:
+    """A matrix-valued model of s and named parameters, e.g.
+    ``UncertainMIMOPlant(lambda s, a: [[a/d(s, a), (3 + a/2)/d(s, a)], [1/d(s, a), 8/d(s, a)]], a=(6, 8))``.
+
+    Parameters and ranges as for :class:`~qftedu.UncertainPlant` (each entry is one, sharing the
+    parameters): ``random``, ``vertices``, ``grid``, ``edges`` and ``nominal`` come from there.
+    """
+
+    def __init__(self, model, nominal=None, **ranges):
+        if not callable(model):
+            raise TypeError("model must be a callable model(s, **params) returning an m×m nested list")
+        self.model = model
+        sig = inspect.signature(model)
+        probe = UncertainPlant(lambda s, **kw: 1.0, nominal=None) if False else None  # noqa: F841
+        first = UncertainPlant(self._entry(0, 0), nominal=nominal, **ranges)
+        value = model(1j, **first.nominal)
+        try:
+            m = len(value)
+            if any(len(row) != m for row in value):
+                raise TypeError
+        except TypeError:
+            raise ValueError("the model must return a square nested list [[p11, p12], [p21, p22]]") from None
+        self.size = m
+        self.entries = [[first if (i, j) == (0, 0) else UncertainPlant(self._entry(i, j), nominal=nominal, **ranges)
+                         for j in range(m)] for i in range(m)]
+        self._first = first
+        self.names, self.nominal, self.ranges = first.names, first.nominal, first.ranges
+        del sig
+
+    def _entry(self, i, j):
+        model = self.model
+
+        @functools.wraps(model)
+        def entry(s, *args, **kw):
+            return model(s, *args, **kw)[i][j]
+        return entry
+
+    # parameter sets, from the shared parameter box
+    def random(self, n: int, seed: int = 0) -> dict:
+        return self._first.random(n, seed=seed)
+
+    def vertices(self) -> dict:
+        return self._first.vertices()
+
+    def grid(self, n: int) -> dict:
+        return self._first.grid(n)
+
+    def response(self, w, params: dict) -> np.ndarray:
+        """P(jω) of every parameter set: shape (n_w, n, m, m)."""
+        rows = [np.stack([e.response(w, params) for e in row], axis=-1) for row in self.entries]
+        return np.stack(rows, axis=-2)
+
+    def tf(self, **params) -> control.TransferFunction:
+        """The plant with the given parameters (the rest nominal) as a MIMO TransferFunction."""
+        G = [[e.tf(**params) for e in row] for row in self.entries]
+        return control.tf([[g.num[0][0] for g in row] for row in G], [[g.den[0][0] for g in row] for row in G])
+
+
+def diagonal(*siso) -> control.TransferFunction:
+    """diag(g_1, …, g_m) as an m×m TransferFunction (a diagonal controller or prefilter)."""
+    m = len(siso)
+    num = [[siso[i].num[0][0] if i == j else [0.0] for j in range(m)] for i in range(m)]
+    den = [[siso[i].den[0][0] if i == j else [1.0] for j in range(m)] for i in range(m)]
+    return control.tf(num, den)
+
+
+def _diag_response(G, w):
+    """Responses (n_w, m) of the diagonal entries of G: a list of SISO TFs or an m×m TF."""
+    w = np.asarray(w, dtype=float)
+    if isinstance(G, control.TransferFunction):
+        m = G.noutputs
+        return np.stack([np.asarray(G[i, i](1j * w)).reshape(-1) for i in range(m)], axis=-1)
+    return np.stack([np.asarray(g(1j * w), dtype=complex).reshape(-1) * np.ones(w.size) for g in G], axis=-1)
+
+
+def closed_loop(P, g, f=None) -> np.ndarray:
+    """T = (I + P G)⁻¹ P G F for responses P (…, m, m) and diagonals g, f (…, m), broadcasting."""
+    P = np.asarray(P, dtype=complex)
+    m = P.shape[-1]
+    PG = P * np.asarray(g)[..., None, :]
+    T = np.linalg.solve(np.eye(m) + PG, PG)
+    return T if f is None else T * np.asarray(f)[..., None, :]
+
+
+def effective_plant(P, g, k: int, closed) -> np.ndarray:
+    """The plant loop ``k`` sees once the loops in ``closed`` are closed with the controllers g
+    (responses (…, m); only the entries in ``closed`` are used):
+    p_kk − P_k,c (I + G_c P_cc)⁻¹ G_c P_c,k. Shape: P's without the matrix indices."""
+    P = np.asarray(P, dtype=complex)
+    c = [j for j in closed if j != k]
+    if not c:
+        return P[..., k, k]
+    gc = np.asarray(g)[..., c]
+    Pcc = P[..., c, :][..., :, c]
+    M = np.eye(len(c)) + gc[..., :, None] * Pcc
+    rhs = gc[..., :, None] * P[..., c, :][..., :, [k]]                # G_c P_c,k
+    return P[..., k, k] - (P[..., [k], :][..., :, c] @ np.linalg.solve(M, rhs))[..., 0, 0]
+
+
+def mobius_coefficients(P, g, k: int, i: int, j: int):
+    """(A, B, C, D) with [(I + P G)⁻¹ P G]_ij = (A + B g_k)/(C + D g_k), the other loops' g fixed
+    (zero for loops still open). From det(I + P G) and its cofactors, affine in g_k, evaluated at
+    g_k = 0 and 1."""
+    P = np.asarray(P, dtype=complex)
+    m = P.shape[-1]
+    g0 = np.array(np.broadcast_to(g, P.shape[:-1]), dtype=complex)
+    g1 = g0.copy()
+    g0[..., k], g1[..., k] = 0.0, 1.0
+    out = []
+    for gv in (g0, g1):
+        Mx = np.eye(m) + P * gv[..., None, :]
+        d = np.linalg.det(Mx)
+        S = np.linalg.inv(Mx)
+        out.append((d, S[..., i, j] * d))        # det and the (j, i) cofactor
+    (d0, c0), (d1, c1) = out
+    kron = 1.0 if i == j else 0.0
+    A = kron * d0 - c0
+    B = kron * (d1 - d0) - (c1 - c0)
+    return A, B, d0, d1 - d0
+
+
+def _closed_responses(plant, w, params, closed):
+    P = plant.response(w, params)
+    m = plant.size
+    g = np.zeros(P.shape[:-1], dtype=complex)
+    for j, G in closed.items():
+        g[..., j] = np.asarray(G(1j * np.asarray(w, float)), dtype=complex).reshape(-1)[:, None]
+    return P, g
+
+
+def effective_template(plant: UncertainMIMOPlant, w, k: int, closed: dict, method: str = "grid", n: int = 11) -> Template:
+    """The template of loop ``k``'s effective plant at the frequencies ``w`` (rad/s), with the loops
+    in ``closed`` ({index: controller TF}) closed, over the parameter sets of ``method`` (``grid``
+    with n points a parameter, ``random`` with n draws, or ``vertices``), the nominal first."""
+    w = np.atleast_1d(np.asarray(w, dtype=float))
+    params = getattr(plant, method)(n) if method != "vertices" else plant.vertices()
+    params = {kk: np.concatenate([[plant.nominal[kk]], np.asarray(v, float)]) for kk, v in params.items()}
+    P, g = _closed_responses(plant, w, params, closed)
+    pe = effective_plant(P, g, k, list(closed))
+    return Template(w, pe, 0, params)
+
+
+def coupling_bounds(plant: UncertainMIMOPlant, w, k: int, closed: dict, i: int, j: int, W, method: str = "grid",
+                    n: int = 11, phases=None):
+    """Bounds on loop ``k``'s nominal loop for the coupling spec |[(I + P G)⁻¹ P G]_ij| ≤ W (linear)
+    over the family, with the loops in ``closed`` closed and the others open: a
+    :func:`qftedu.bounds.bilinear` bound set on L0 = g_k·p_k,eff(nominal)."""
+    w = np.atleast_1d(np.asarray(w, dtype=float))
+    params = getattr(plant, method)(n) if method != "vertices" else plant.vertices()
+    params = {kk: np.concatenate([[plant.nominal[kk]], np.asarray(v, float)]) for kk, v in params.items()}
+    P, g = _closed_responses(plant, w, params, closed)
+    A, B, C, D = mobius_coefficients(P, g, k, i, j)
+    p0 = effective_plant(P, g, k, list(closed))[:, 0]
+    return _bounds.bilinear(w, A, B, C, D, W, p0, phases=phases, kind=f"coupling T{i + 1}{j + 1}")
+
+
+def _ss(G):
+    """A state-space realisation of a SISO TF (scipy, no slycot)."""
+    num, den = np.asarray(G.num[0][0], float), np.asarray(G.den[0][0], float)
+    if not np.any(num):
+        return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.zeros((1, 1))
+    from scipy.signal import tf2ss
+    A, B, C, D = tf2ss(num, den)
+    return A, B, C, D
+
+
+def closed_loop_poles(P, G) -> np.ndarray:
+    """Eigenvalues of the closed loop u = G(r − y), y = P u, for an m×m TF P (strictly proper
+    entries) and a diagonal controller G (a list of SISO TFs or an m×m TF), from a state-space
+    realisation assembled entry by entry (no slycot). The realisation is not minimal: it also has
+    the poles of each entry of P as (uncontrollable or unobservable) closed-loop modes, so it
+    decides stability when the entries of P are themselves stable, as they are here."""
+    m = P.noutputs
+    gs = [G[i, i] for i in range(m)] if isinstance(G, control.TransferFunction) else list(G)
+    blocks = []
+    for i in range(m):
+        for j in range(m):
+            A, B, C, D = _ss(P[i, j])
+            if np.any(np.abs(D) > 0):
+                raise ValueError(f"entry p{i + 1}{j + 1} of P must be strictly proper")
+            blocks.append((i, j, A, B, C))
+    n_p = sum(b[2].shape[0] for b in blocks)
+    Ap, Bp, Cp = np.zeros((n_p, n_p)), np.zeros((n_p, m)), np.zeros((m, n_p))
+    o = 0
+    for i, j, A, B, C in blocks:
+        n = A.shape[0]
+        Ap[o:o + n, o:o + n] = A
+        Bp[o:o + n, j] = B[:, 0]
+        Cp[i, o:o + n] = C[0]
+        o += n
+    ks = [_ss(g) for g in gs]
+    n_k = sum(k[0].shape[0] for k in ks)
+    Ak, Bk, Ck, Dk = np.zeros((n_k, n_k)), np.zeros((n_k, m)), np.zeros((m, n_k)), np.zeros((m, m))
+    o = 0
+    for i, (A, B, C, D) in enumerate(ks):
+        n = A.shape[0]
+        Ak[o:o + n, o:o + n] = A
+        Bk[o:o + n, i] = B[:, 0]
+        Ck[i, o:o + n] = C[0]
+        Dk[i, i] = D[0, 0]
+        o += n
+    Acl = np.block([[Ap - Bp @ Dk @ Cp, Bp @ Ck], [-Bk @ Cp, Ak]])
+    return np.linalg.eigvals(Acl)
+
+
+def is_stable(P, G) -> bool:
+    """Whether every closed-loop pole (:func:`closed_loop_poles`) is in the open left half-plane."""
+    return bool(np.all(closed_loop_poles(P, G).real < 0))
