@@ -43,12 +43,18 @@ def test_bryant_halikias_meets_the_corridor_and_margin_by_brute_force(bh_design)
         assert np.all(np.roots(np.polyadd(np.polymul(dK, [1, ai, 0]), ki * ai * nK)).real < 0)
 
 
-def test_bryant_halikias_high_frequency_gain_near_the_published(bh_design):
-    assert abs(bh_design.high_frequency_gain / bh.published_high_frequency_gain - 1) <= 0.10
+def test_bryant_halikias_high_frequency_gain_against_the_published(bh_design):
+    """The published controller meets the same specs (brute force: max|T| 1.064, the corridor to
+    rounding), so an optimiser must do at least as well: the LP's high-frequency gain is below the
+    published 13721 (with M = 1.2 it is about 8100, 41 % below); and the realised controller keeps
+    the LP's high-frequency gain (its asymptote k in K ≈ k/s) within 10 %."""
+    k_lp = bh_design.solution.high_frequency_gain
+    assert k_lp < bh.published_high_frequency_gain
+    assert abs(bh_design.high_frequency_gain / k_lp - 1) <= 0.10
     # the realised K is what the LP asked for: its gain within the fit's error of the LP's curve
     sol = bh_design.solution
     g = 20 * np.log10(np.abs(bh_design.K(1j * sol.grid)))
-    sel = (sol.grid > 1e-3) & (sol.grid < 4e3)
+    sel = sol.grid > 1e-3
     assert np.max(np.abs(g - sol.gain_db)[sel]) <= bh_design.fit.max_error_db + 1e-9 < 2.0
 
 

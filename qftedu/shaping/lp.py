@@ -22,7 +22,8 @@ HiGHS (``scipy.optimize.linprog``) with an elastic slack on every bound constrai
 spec is reported with the frequencies that need the slack.
 
 :func:`linear_program` repeats this as a sequential LP: the windows are re-centred on the solution
-(and narrowed when the objective gets worse) until no phase sits on a window's edge; the optimal gain
+until no phase sits on the edge of the window it asked for (an edge where
+the window was cut, because the bound closes there, is a true limit); the optimal gain
 curve is then realised as a rational minimum-phase K (:func:`~qftedu.shaping.realise.fit_minimum_phase`),
 K is checked exactly against every bound and for closed-loop stability by the Nichols rule, and where
 the realisation misses a bound, that constraint is tightened by the miss and the LP solved again.
@@ -353,7 +354,9 @@ def _sequential_lp(model, m_ref, phi_ref, half, offsets, dilation, weights, max_
         feasible = not (sol.slack_db > 1e-6).any()
         if feasible and (best is None or sol.objective_db < best.objective_db):
             best = sol
-        edge = (np.abs(sol.loop_deg - sol.windows[:, 0]) < 0.25) | (np.abs(sol.loop_deg - sol.windows[:, 1]) < 0.25)
+        # a phase on the edge of the window it asked for wants to go further; an edge where the
+        # window was cut (the bound closes there) is a true limit
+        edge = (np.abs(sol.loop_deg - (phi_ref - half)) < 0.25) | (np.abs(sol.loop_deg - (phi_ref + half)) < 0.25)
         moved = np.max(np.abs(sol.loop_deg - phi_ref))
         m_ref, phi_ref = sol.loop_db, sol.loop_deg
         if feasible and not edge.any() and moved < 0.5:
@@ -428,7 +431,7 @@ def linear_program(bounds, nominal, grid=None, integrators: int = 0, relative_de
         pf = np.concatenate([sol.controller_phase_deg, sol.loop_deg - model.P_deg])[order]
         wt = np.concatenate([np.ones(grid.size), np.full(w.size, 10.0)])[order]
         fit = fit_minimum_phase(wf[order], gf, pf, relative_degree, integrators, max_order=max_order,
-                                fit_range=(w.min() / 10, top * 10), weights=wt)
+                                fit_range=(w.min() / 10, grid[-1]), weights=wt)
         K = fit.K
         L0 = frequency_response(K * P0, w)
         ok = bounds.satisfied(L0)

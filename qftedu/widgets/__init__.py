@@ -1,10 +1,11 @@
 """The course's kernel widgets (ipywidgets controls + ipympl figures, updated in place)."""
 from .bound_explorer import BoundExplorer
 from .loop_shaper import LoopShaper
+from .lp_shaper import LPShaper
 from .nichols_explorer import NicholsExplorer
 from .pid_explorer import PIDExplorer
 from .prefilter_designer import PrefilterDesigner
 from .stability_explorer import PRESETS, StabilityExplorer
 from .template_explorer import TemplateExplorer
 
-__all__ = ["NicholsExplorer", "StabilityExplorer", "PRESETS", "TemplateExplorer", "BoundExplorer", "LoopShaper", "PrefilterDesigner", "PIDExplorer"]
+__all__ = ["NicholsExplorer", "StabilityExplorer", "PRESETS", "TemplateExplorer", "BoundExplorer", "LoopShaper", "PrefilterDesigner", "LPShaper", "PIDExplorer"]
