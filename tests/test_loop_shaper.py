@@ -110,3 +110,23 @@ def test_margin_checked_between_design_frequencies():
     assert ls.max_T > 1.2 and 2 < ls.max_T_frequency < 5
     assert all(max_T(w) <= ls.max_T + 1e-12 for w in ls.w[::40])
     assert f"{ls.max_T:.3f}" in ls.readout.value
+
+
+def test_loop_shaper_on_a_problem_with_margin_only_frequencies():
+    """Bounds at design and margin-only frequencies: the design-frequency readouts stay per design
+    frequency, and the margin-only ones are checked too (against BoundSet.satisfied)."""
+    import qftedu
+    from qftedu.cases import horowitz
+    from qftedu.widgets import LoopShaper
+
+    pr = qftedu.Problem(horowitz.plant, horowitz.frequencies, margin=1.2,
+                        tracking=(horowitz.tracking_upper, horowitz.tracking_lower), tracking_max_frequency=10,
+                        n=4, margin_frequencies=np.geomspace(0.05, 500, 20))
+    ls = LoopShaper(pr, elements=horowitz.controller_elements)
+    ls.update()
+    assert ls.met.shape == (horowitz.frequencies.size,)
+    L0 = qftedu.systems.frequency_response(horowitz.controller * pr.nominal, pr.bounds.w)
+    ok = pr.bounds.satisfied(L0)
+    extra = ~np.isin(pr.bounds.w, horowitz.frequencies)
+    assert np.array_equal(ls.met_extra, ok[extra])
+    assert "margin-only frequencies" in ls.readout.value

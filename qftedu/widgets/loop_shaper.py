@@ -69,6 +69,11 @@ class LoopShaper(Widget):
         self.w = np.unique(np.concatenate([np.geomspace(wd.min() / 20, wd.max() * 100, 700), wd]))
         self.P0_design = problem.nominal_response(wd)
         self.bounds = problem.bounds
+        # the bounds may also hold margin-only frequencies (Problem.margin_frequencies)
+        self._wb = self.bounds.w
+        self._P0_bounds = problem.nominal_response(self._wb)
+        self._at_design = np.array([int(np.argmin(np.abs(self._wb - x))) for x in wd])
+        self._extra = np.setdiff1d(np.arange(self._wb.size), self._at_design)
         self.u = problem.u_contour
         self._hf = self.w > wd.max()
         self._design = np.searchsorted(self.w, wd)  # the design frequencies' places on the grid
@@ -244,9 +249,11 @@ class LoopShaper(Widget):
             self.readout.value = f"<b>{err}</b>"
             return
         self.loop_line.set_data(phase, mag)
-        self.L0_design = shaping.response(self.elements, wd) * self.P0_design
-        self.met = self.bounds.satisfied(self.L0_design)
-        self.clearance_db = self.bounds.clearance_db(self.L0_design)
+        L0_all = shaping.response(self.elements, self._wb) * self._P0_bounds
+        met_all, clear_all = self.bounds.satisfied(L0_all), self.bounds.clearance_db(L0_all)
+        self.L0_design = L0_all[self._at_design]
+        self.met, self.clearance_db = met_all[self._at_design], clear_all[self._at_design]
+        self.met_extra = met_all[self._extra]
         pd, md = phase[self._design], mag[self._design]
         pd_w = np.mod(pd + 360.0, 360.0) - 360.0  # drawn in −360…0
         self.dots.set_offsets(np.c_[pd_w, md])
@@ -288,6 +295,11 @@ class LoopShaper(Widget):
             f"{'met' if ok else 'violated'} ({c:+.2f} dB)</td>" if np.isfinite(c) else
             f"<td style='color:{'green' if ok else 'crimson'}'>{w:g}: {'met' if ok else 'violated'}</td>"
             for w, ok, c in zip(wd, self.met, self.clearance_db))
+        if self._extra.size:
+            bad = self._extra[~self.met_extra]
+            rows += (f"<td style='color:green'>margin-only frequencies: all {self._extra.size} met</td>" if not bad.size else
+                     f"<td style='color:crimson'>margin-only frequencies: {bad.size} of {self._extra.size} violated "
+                     f"(from {self._wb[bad].min():.3g} to {self._wb[bad].max():.3g} rad/s)</td>")
         cross_text = f"crossover {self.crossover:.3g} rad/s" if self.crossover else "no 0 dB crossover"
         export = ""
         if self.exported is not None:
