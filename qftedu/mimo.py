@@ -28,7 +28,7 @@ from . import bounds as _bounds
 from .uncertainty import Template, UncertainPlant
 
 __all__ = ["UncertainMIMOPlant", "closed_loop", "effective_plant", "mobius_coefficients",
-           "effective_template", "coupling_bounds", "closed_loop_poles", "is_stable", "diagonal"]
+           "effective_template", "coupling_bounds", "closed_loop_ss", "closed_loop_poles", "is_stable", "diagonal"]
 
 
 class UncertainMIMOPlant:
@@ -197,12 +197,9 @@ def _ss(G):
     return A, B, C, D
 
 
-def closed_loop_poles(P, G) -> np.ndarray:
-    """Eigenvalues of the closed loop u = G(r − y), y = P u, for an m×m TF P (strictly proper
-    entries) and a diagonal controller G (a list of SISO TFs or an m×m TF), from a state-space
-    realisation assembled entry by entry (no slycot). The realisation is not minimal: it also has
-    the poles of each entry of P as (uncontrollable or unobservable) closed-loop modes, so it
-    decides stability when the entries of P are themselves stable, as they are here."""
+def _assemble(P, G):
+    """State-space blocks (Ap, Bp, Cp) of P realised entry by entry, and (Ak, Bk, Ck, Dk) of a
+    diagonal G (a list of SISO TFs or an m×m TF)."""
     m = P.noutputs
     gs = [G[i, i] for i in range(m)] if isinstance(G, control.TransferFunction) else list(G)
     blocks = []
@@ -221,6 +218,11 @@ def closed_loop_poles(P, G) -> np.ndarray:
         Bp[o:o + n, j] = B[:, 0]
         Cp[i, o:o + n] = C[0]
         o += n
+    return (Ap, Bp, Cp), _diag_ss(gs)
+
+
+def _diag_ss(gs):
+    m = len(gs)
     ks = [_ss(g) for g in gs]
     n_k = sum(k[0].shape[0] for k in ks)
     Ak, Bk, Ck, Dk = np.zeros((n_k, n_k)), np.zeros((n_k, m)), np.zeros((m, n_k)), np.zeros((m, m))
@@ -232,6 +234,37 @@ def closed_loop_poles(P, G) -> np.ndarray:
         Ck[i, o:o + n] = C[0]
         Dk[i, i] = D[0, 0]
         o += n
+    return Ak, Bk, Ck, Dk
+
+
+def closed_loop_ss(P, G, F=None) -> control.StateSpace:
+    """The closed loop r → y as a StateSpace: y = P u, u = G(F r − y), for an m×m TF P (strictly
+    proper entries) and diagonal G and F (lists of SISO TFs or m×m TFs; F = I by default), assembled
+    entry by entry (no slycot, no high-order polynomial arithmetic: use it for time responses)."""
+    (Ap, Bp, Cp), (Ak, Bk, Ck, Dk) = _assemble(P, G)
+    m = P.noutputs
+    if F is None:
+        Af, Bf, Cf, Df = np.zeros((0, 0)), np.zeros((0, m)), np.zeros((m, 0)), np.eye(m)
+    else:
+        fs = [F[i, i] for i in range(m)] if isinstance(F, control.TransferFunction) else list(F)
+        Af, Bf, Cf, Df = _diag_ss(fs)
+    n_p, n_k, n_f = Ap.shape[0], Ak.shape[0], Af.shape[0]
+    # states (x_p, x_k, x_f); e = Cf x_f + Df r − Cp x_p; u = Ck x_k + Dk e
+    A = np.block([[Ap - Bp @ Dk @ Cp, Bp @ Ck, Bp @ Dk @ Cf],
+                  [-Bk @ Cp, Ak, Bk @ Cf],
+                  [np.zeros((n_f, n_p)), np.zeros((n_f, n_k)), Af]])
+    B = np.vstack([Bp @ Dk @ Df, Bk @ Df, Bf])
+    C = np.hstack([Cp, np.zeros((m, n_k + n_f))])
+    return control.ss(A, B, C, np.zeros((m, m)))
+
+
+def closed_loop_poles(P, G) -> np.ndarray:
+    """Eigenvalues of the closed loop u = G(r − y), y = P u, for an m×m TF P (strictly proper
+    entries) and a diagonal controller G (a list of SISO TFs or an m×m TF), from a state-space
+    realisation assembled entry by entry (no slycot). The realisation is not minimal: it also has
+    the poles of each entry of P as (uncontrollable or unobservable) closed-loop modes, so it
+    decides stability when the entries of P are themselves stable, as they are here."""
+    (Ap, Bp, Cp), (Ak, Bk, Ck, Dk) = _assemble(P, G)
     Acl = np.block([[Ap - Bp @ Dk @ Cp, Bp @ Ck], [-Bk @ Cp, Ak]])
     return np.linalg.eigvals(Acl)
 

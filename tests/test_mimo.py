@@ -122,3 +122,17 @@ def test_diagonal_and_errors(s):
         mimo.UncertainMIMOPlant(lambda s, a: [[1 / (s + a), 1 / (s + a)]], a=(1, 2))
     with pytest.raises(ValueError, match="p0"):
         bounds.bilinear([1.0], 0, 1, 1, 1, 1.2, [0.0])
+
+
+def test_closed_loop_state_space_against_the_frequency_response(plant, loops, s):
+    """The assembled r → y state space has the frequency response (I + PG)⁻¹PGF."""
+    f = [1 / (s / 4 + 1), 2 / (s + 2)]
+    P = plant.tf(a=6.8)
+    sys = mimo.closed_loop_ss(P, loops, f)
+    w = np.geomspace(0.05, 200, 25)
+    R = plant.response(w, {"a": [6.8]})[:, 0]
+    g = np.stack([G(1j * w) for G in loops], -1)
+    ff = np.stack([F(1j * w) for F in f], -1)
+    T = mimo.closed_loop(R, g, ff)
+    H = np.array([sys.C @ np.linalg.solve(1j * wk * np.eye(sys.nstates) - sys.A, sys.B) + sys.D for wk in w])
+    assert np.allclose(H, T, rtol=1e-7, atol=1e-10)
