@@ -28,7 +28,8 @@ from . import bounds as _bounds
 from .uncertainty import Template, UncertainPlant
 
 __all__ = ["UncertainMIMOPlant", "closed_loop", "effective_plant", "mobius_coefficients",
-           "effective_template", "coupling_bounds", "closed_loop_ss", "closed_loop_poles", "is_stable", "diagonal"]
+           "effective_template", "coupling_bounds", "closed_loop_ss", "closed_loop_poles", "is_stable", "diagonal",
+           "validate"]
 
 
 class UncertainMIMOPlant:
@@ -272,3 +273,50 @@ def closed_loop_poles(P, G) -> np.ndarray:
 def is_stable(P, G) -> bool:
     """Whether every closed-loop pole (:func:`closed_loop_poles`) is in the open left half-plane."""
     return bool(np.all(closed_loop_poles(P, G).real < 0))
+
+
+def validate(plant: UncertainMIMOPlant, g, f, params: dict, w, tracking=None, tracking_max_frequency=np.inf,
+             coupling_max=None, coupling_max_frequency=np.inf, margin=None) -> dict:
+    """Worst excess of every spec of a diagonal design (g, f: lists of SISO TFs) over the parameter
+    sets ``params`` (arrays) and frequencies ``w`` (rad/s). Returns a dict (negative = met with that
+    much to spare):
+
+    * ``stability``: the largest real part of the closed-loop poles of every parameter set
+      (:func:`closed_loop_poles`);
+    * ``tracking i`` (with ``tracking`` = (uppers, lowers), one TF per channel): dB outside
+      [B_L, B_U] of |T_ii| = |[(I + PG)⁻¹PGF]_ii| up to ``tracking_max_frequency``;
+    * ``coupling ij`` (with ``coupling_max``, linear): max |[(I + PG)⁻¹PG]_ij| − coupling_max for
+      every i ≠ j, up to ``coupling_max_frequency``;
+    * ``margin k`` (with ``margin``, linear M): max |L_k/(1 + L_k)| − M, L_k = g_k·p_k,eff with every
+      other loop closed.
+    """
+    w = np.asarray(w, dtype=float)
+    params = {k: np.atleast_1d(np.asarray(v, float)) for k, v in params.items()}
+    n = len(next(iter(params.values())))
+    m = plant.size
+    out = {"stability": max(float(closed_loop_poles(plant.tf(**{k: float(v[j]) for k, v in params.items()}), g).real.max())
+                            for j in range(n))}
+    P = plant.response(w, params)
+    G = np.broadcast_to(_diag_response(g, w)[:, None, :], P.shape[:-1])
+    T = closed_loop(P, G)
+    db = lambda x: 20 * np.log10(np.abs(x))
+    if tracking is not None:
+        uppers, lowers = tracking
+        tr = w <= tracking_max_frequency
+        F = _diag_response(f, w[tr]) if f is not None else np.ones((int(tr.sum()), m))
+        for k in range(m):
+            TF = db(T[tr, :, k, k] * F[:, k][:, None])
+            up = db(np.asarray(uppers[k](1j * w[tr])).reshape(-1))[:, None]
+            lo = db(np.asarray(lowers[k](1j * w[tr])).reshape(-1))[:, None]
+            out[f"tracking {k + 1}"] = float(np.max(np.maximum(TF - up, lo - TF)))
+    if coupling_max is not None:
+        cp = w <= coupling_max_frequency
+        for i in range(m):
+            for j in range(m):
+                if i != j:
+                    out[f"coupling {i + 1}{j + 1}"] = float(np.abs(T[cp, :, i, j]).max() - coupling_max)
+    if margin is not None:
+        for k in range(m):
+            L = G[..., k] * effective_plant(P, G, k, [j for j in range(m) if j != k])
+            out[f"margin {k + 1}"] = float(np.abs(L / (1 + L)).max() - margin)
+    return out

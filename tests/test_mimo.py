@@ -136,3 +136,28 @@ def test_closed_loop_state_space_against_the_frequency_response(plant, loops, s)
     T = mimo.closed_loop(R, g, ff)
     H = np.array([sys.C @ np.linalg.solve(1j * wk * np.eye(sys.nstates) - sys.A, sys.B) + sys.D for wk in w])
     assert np.allclose(H, T, rtol=1e-7, atol=1e-10)
+
+
+def test_validate_against_direct_evaluation(plant, loops, s):
+    f = [1 / (s / 3 + 1), 1 / (s / 3 + 1)]
+    w = np.geomspace(0.05, 50, 60)
+    a = np.array([6.0, 7.0, 8.0])
+    rep = mimo.validate(plant, loops, f, {"a": a}, w, tracking=([1.2 / (s + 1)] * 2, [0.5 / (s + 1)] * 2),
+                        tracking_max_frequency=5, coupling_max=0.1, coupling_max_frequency=5, margin=1.3)
+    worst12, worstM2, worstT1 = -np.inf, -np.inf, -np.inf
+    for ak in a:
+        for x in w:
+            sj = 1j * x
+            P = np.array([[ak, 3 + 0.5 * ak], [1, 8]]) / d(sj, ak)
+            G = np.diag([complex(g(sj)) for g in loops])
+            T = np.linalg.solve(np.eye(2) + P @ G, P @ G)
+            if x <= 5:
+                worst12 = max(worst12, abs(T[0, 1]) - 0.1)
+                TF = abs(T[0, 0] * complex(f[0](sj)))
+                worstT1 = max(worstT1, 20 * np.log10(TF / abs(1.2 / (sj + 1))), 20 * np.log10(abs(0.5 / (sj + 1)) / TF))
+            p2 = P[1, 1] - P[1, 0] * G[0, 0] * P[0, 1] / (1 + G[0, 0] * P[0, 0])
+            L2 = G[1, 1] * p2
+            worstM2 = max(worstM2, abs(L2 / (1 + L2)) - 1.3)
+    assert np.isclose(rep["coupling 12"], worst12) and np.isclose(rep["margin 2"], worstM2)
+    assert np.isclose(rep["tracking 1"], worstT1)
+    assert rep["stability"] == max(mimo.closed_loop_poles(plant.tf(a=ak), loops).real.max() for ak in a)

@@ -115,23 +115,9 @@ def validate(g, f, a_values, w):
     (p11,eff → det P/p22 < p11), and |S_1| then exceeds |W_S1| by up to 19 % (chapter 11).
     Negative numbers mean met with that much to spare."""
     a_values = np.atleast_1d(np.asarray(a_values, float))
-    w = np.asarray(w, float)
-    out = {"stability": max(mimo.closed_loop_poles(plant.tf(a=a), g).real.max() for a in a_values),
-           "stability_char": max(characteristic_roots(g, a).real.max() for a in a_values)}
-    P = plant.response(w, {"a": a_values})
-    G = np.stack([_resp(x, w) for x in g], -1)[:, None, :]
-    T = mimo.closed_loop(P, G)
-    db = lambda x: 20 * np.log10(np.abs(x))
-    tr = w <= tracking_max_frequency
-    for k in range(2):
-        TF = db(T[tr, :, k, k] * _resp(f[k], w[tr])[:, None])
-        up, lo = db(_resp(tracking_upper[k], w[tr]))[:, None], db(_resp(tracking_lower[k], w[tr]))[:, None]
-        out[f"tracking {k + 1}"] = float(np.max(np.maximum(TF - up, lo - TF)))
-    cp = w <= coupling_max_frequency
-    out["coupling 12"] = float(np.abs(T[cp, :, 0, 1]).max() - coupling_max)
-    out["coupling 21"] = float(np.abs(T[cp, :, 1, 0]).max() - coupling_max)
-    Gb = np.broadcast_to(G, P.shape[:-1])
-    for k in range(2):
-        L = Gb[..., k] * mimo.effective_plant(P, Gb, k, [0, 1])
-        out[f"margin {k + 1}"] = float(np.abs(L / (1 + L)).max() - margin)
+    out = mimo.validate(plant, g, f, {"a": a_values}, w, tracking=(tracking_upper, tracking_lower),
+                        tracking_max_frequency=tracking_max_frequency, coupling_max=coupling_max,
+                        coupling_max_frequency=coupling_max_frequency, margin=margin)
+    char = max(characteristic_roots(g, a).real.max() for a in a_values)
+    out = {"stability": out.pop("stability"), "stability_char": char, **out}
     return out
