@@ -114,7 +114,11 @@ class LoopShaper(Widget):
         axes = self._figure((9.6, 5.6), [["chart"]])
         ax = self.ax = axes["chart"]
         plotting.nichols_chart(ax, phase_range=(-360, 0), mag_range_db=(-50, 60), labels=False)
-        self.bounds.plot(ax, lw=1.2)
+        if self._extra.size:      # margin-only (and other extra) frequencies: thin, unlabelled
+            self.bounds.at(self._extra).plot(ax, colors=["#d9b44a"], label=False, lw=0.6)
+            self.bounds.at(self._at_design).plot(ax, lw=1.2)
+        else:
+            self.bounds.plot(ax, lw=1.2)
         if self.u is not None:
             self.u.plot(ax, colors=["k"], label=False, lw=1.4)
         nan = np.array([np.nan])
