@@ -104,3 +104,156 @@ def fit(w, band_db, order: int = 2):
     if order == 1:
         return 1 / (s / np.exp(best.x[0]) + 1)
     return _second_order(np.exp(best.x[0]), np.exp(best.x[1]))
+
+
+def linear_program(w, band_db, grid=None, points_per_decade: int = 20, slope_db=(-40.0, 20.0),
+                   tail_slope_db: float = -20.0, tail_from=None, relative_degree: int = 1,
+                   max_order: int = 8, tol_db: float = 0.002, smoothing: float = 0.01):
+    """The prefilter by linear programming (thesis §4.7, §7.5): its log-gain on a log-frequency grid.
+
+    ``w`` (rad/s) and ``band_db`` = (F_lo, F_hi) (dB, from :func:`allowed_band_db`) give the band at the
+    design frequencies. The variables are g_k = 20log|F(jω_k)| (dB) on ``grid`` (default
+    ``points_per_decade`` points a decade from a decade below min(w) to two decades above max(w)).
+    Constraints, all linear in g:
+
+    * g(0) = 0 dB at the bottom of the grid (|F(0)| = 1: no steady-state error), taken to lie far
+      below the band's roll-off;
+    * F_lo(ω_i) + c·h_i ≤ g(ω_i) ≤ F_hi(ω_i) − c·h_i at every design frequency (g interpolated
+      linearly in log ω; h_i the band's half-width, c ≥ 0 the common relative clearance);
+    * slopes between grid points within ``slope_db`` = (steepest fall, steepest rise) dB/decade,
+      so the gain curve is realisable by a low-order F;
+    * above ``tail_from`` (default max(w)) a slope of at most ``tail_slope_db`` (−20·relative degree),
+      so the realisation is proper and does not pass high-frequency noise.
+
+    Objective: maximise c, the clearance to the band's edges as a fraction of each half-width (the
+    curve keeps to the middle of the band, where it leaves the most room for the realisation error
+    of the rational fit, and narrow bands are not sacrificed to wide ones); ties are broken towards
+    the least high-frequency gain (a small weight on the sum of the tail's g) and a smooth curve
+    (``smoothing`` times the summed absolute second differences, in dB: a smooth curve is realised
+    accurately by a low order). Solved by
+    ``scipy.optimize.linprog(method="highs")``. The curve is then realised by
+    :func:`qftedu.shaping.realise.fit_minimum_phase` (the phase by Bode's gain–phase relation),
+    normalised to |F(0)| = 1, its coefficients polished by least squares towards the LP's targets
+    (the band may be a thousandth of a dB wide at low frequency), and checked against the band at
+    the design frequencies.
+
+    Returns ``(F, result)``: the TransferFunction and a dict with the grid, the LP gains ``g_db``,
+    the clearance ``c``, the realised gains at ``w`` (``achieved_db``) and the LP's target gains there
+    (``target_db``). Raises ``ValueError`` naming the frequencies where the band is empty, where the
+    LP finds no curve, or where the realised F leaves the band.
+    """
+    from scipy.optimize import linprog
+
+    from .bode import phase_from_gain
+    from .shaping.realise import fit_minimum_phase
+
+    w = np.asarray(w, dtype=float).ravel()
+    f_lo, f_hi = (np.asarray(b, dtype=float).ravel() for b in band_db)
+    if not (w.shape == f_lo.shape == f_hi.shape) or w.size == 0:
+        raise ValueError("w, F_lo and F_hi must have one value per design frequency")
+    if np.any(~np.isfinite(w)) or np.any(w <= 0):
+        raise ValueError("design frequencies must be positive and finite (rad/s)")
+    empty = f_lo > f_hi + 1e-12
+    if empty.any():
+        raise ValueError(f"the band is empty at ω = {', '.join(f'{x:g}' for x in w[empty])} rad/s "
+                         "(F_lo > F_hi): the controller, not the prefilter, must change there")
+    if grid is None:
+        lo_dec, hi_dec = np.log10(w.min()) - 1, np.log10(w.max()) + 2
+        grid = np.logspace(lo_dec, hi_dec, int(round((hi_dec - lo_dec) * points_per_decade)) + 1)
+    grid = np.asarray(grid, dtype=float)
+    if grid.min() >= w.min() or grid.max() <= w.max():
+        raise ValueError("the grid must extend below and above the design frequencies")
+    n = grid.size
+    lg = np.log10(grid)
+    # interpolation rows: g(ω_i) = (1 − a) g_k + a g_{k+1}
+    k = np.clip(np.searchsorted(lg, np.log10(w)) - 1, 0, n - 2)
+    a = (np.log10(w) - lg[k]) / (lg[k + 1] - lg[k])
+    Interp = np.zeros((w.size, n))
+    Interp[np.arange(w.size), k] = 1 - a
+    Interp[np.arange(w.size), k + 1] = a
+    half = 0.5 * (f_hi - f_lo)
+    # variables x = (g_0 … g_{n−1}, c); A_ub x ≤ b_ub
+    rows, rhs = [], []
+    rows.append(np.hstack([-Interp, half[:, None]]))            # −g(ω_i) + c h_i ≤ −F_lo
+    rhs.append(-f_lo)
+    rows.append(np.hstack([Interp, half[:, None]]))             # g(ω_i) + c h_i ≤ F_hi
+    rhs.append(f_hi)
+    D = (np.eye(n, k=1) - np.eye(n))[:-1] / np.diff(lg)[:, None]   # slope of each segment, dB/decade
+    tail_from = w.max() if tail_from is None else float(tail_from)
+    fall, rise = slope_db
+    upper_slope = np.where(grid[:-1] >= tail_from, min(rise, tail_slope_db), rise)
+    rows.append(np.hstack([D, np.zeros((n - 1, 1))]))           # slope ≤ rise (or the tail slope)
+    rhs.append(upper_slope)
+    rows.append(np.hstack([-D, np.zeros((n - 1, 1))]))          # slope ≥ fall
+    rhs.append(-np.full(n - 1, fall))
+    # curvature variables u_k ≥ |g_{k+1} − 2 g_k + g_{k−1}| (a smooth curve is realised by a low order)
+    m2 = n - 2
+    D2 = (np.eye(n, k=2) - 2 * np.eye(n, k=1) + np.eye(n))[:m2]
+    A_ub = np.vstack([np.hstack([r, np.zeros((r.shape[0], m2))]) for r in rows]
+                     + [np.hstack([D2, np.zeros((m2, 1)), -np.eye(m2)]), np.hstack([-D2, np.zeros((m2, 1)), -np.eye(m2)])])
+    b_ub = np.concatenate(rhs + [np.zeros(2 * m2)])
+    A_eq = np.zeros((1, n + 1 + m2))
+    A_eq[0, 0] = 1.0                                            # g at the bottom of the grid = 0 dB
+    tail = grid > tail_from
+    cost = np.zeros(n + 1 + m2)
+    cost[n] = -1.0
+    cost[:n][tail] = 1e-4 / max(tail.sum(), 1)
+    cost[n + 1:] = smoothing
+    res = linprog(cost, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=[0.0],
+                  bounds=[(None, None)] * n + [(None, 1.0)] + [(0, None)] * m2, method="highs")
+    if res.status == 2:
+        raise ValueError(f"no gain curve with slopes within {slope_db} dB/decade and a tail of at most "
+                         f"{tail_slope_db} dB/decade above {tail_from:g} rad/s exists: relax the slope limits")
+    if res.status != 0:
+        raise ValueError(f"the prefilter LP failed: {res.message}")
+    g, c = res.x[:n], float(res.x[n])
+    target = Interp @ g
+    if c < -1e-9:
+        miss = np.maximum(f_lo - target, target - f_hi)
+        bad = w[miss > 1e-9]
+        raise ValueError(f"no gain curve within the slope limits {slope_db} dB/decade stays in the band: it "
+                         f"is missed at ω = {', '.join(f'{x:g}' for x in bad)} rad/s; relax the slope limits")
+    phase = phase_from_gain(grid, g, slope_lo_db=0.0, slope_hi_db=tail_slope_db)
+    near = np.min(np.abs(np.log10(grid)[:, None] - np.log10(w)[None, :]), axis=1) < 0.6 / points_per_decade
+    fitted = fit_minimum_phase(grid, g, phase, relative_degree=relative_degree, max_order=max_order, tol_db=tol_db,
+                               weights=np.where(near, 30.0, 1.0))
+    F = _polish(fitted.K / abs(control.dcgain(fitted.K)), grid, g, w, target, half)
+    achieved = 20 * np.log10(np.abs(frequency_response(F, w)))
+    miss = np.maximum(f_lo - achieved, achieved - f_hi)
+    if np.any(miss > 1e-9):
+        bad = w[miss > 1e-9]
+        raise ValueError(f"the realised prefilter leaves the band at ω = {', '.join(f'{x:g}' for x in bad)} rad/s "
+                         f"(by up to {miss.max():.3g} dB): lower tol_db or raise max_order")
+    return F, dict(grid=grid, g_db=g, c=c, target_db=target, achieved_db=achieved, fit=fitted)
+
+
+def _polish(F, grid, g, w, target, half):
+    """Refine the realisation's coefficients by least squares (|F(0)| = 1 kept exactly): its gain at the
+    design frequencies towards the LP's targets, in units of the band's half-width (the bands at low
+    frequency may be a thousandth of a dB wide, finer than a vector fit's accuracy), and on the grid
+    towards the LP curve (weight 1/dB). Keeps the fit unless the refinement stays stable and is better."""
+    num = np.trim_zeros(np.ravel(np.asarray(F.num[0][0], float)), "f")
+    den = np.trim_zeros(np.ravel(np.asarray(F.den[0][0], float)), "f")
+    num, den = num / den[-1], den / den[-1]
+    nn, nd = num.size, den.size
+
+    def build(x):
+        b = np.concatenate([x[:nn - 1], [1.0]])          # N(0) = D(0) = 1
+        a = np.concatenate([x[nn - 1:], [1.0]])
+        return b, a
+
+    def resid(x):
+        b, a = build(x)
+        gw = 20 * np.log10(np.abs(np.polyval(b, 1j * w) / np.polyval(a, 1j * w)))
+        gg = 20 * np.log10(np.abs(np.polyval(b, 1j * grid) / np.polyval(a, 1j * grid)))
+        return np.concatenate([(gw - target) / np.maximum(half, 1e-5), 0.3 * (gg - g)])
+
+    x0 = np.concatenate([num[:-1] / num[-1], den[:-1]])
+    r = least_squares(resid, x0, x_scale="jac", max_nfev=2000)
+    b, a = build(r.x)
+    if np.all(np.roots(a).real < 0) and np.all(np.roots(b).real < 0) and r.cost < 0.5 * np.sum(resid(x0) ** 2):
+        return control.tf(b, a)
+    return control.tf(num / num[-1], den)
+
+
+__all__ += ["linear_program"]

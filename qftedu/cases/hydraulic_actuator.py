@@ -238,3 +238,108 @@ def simulate_linear(u, t, F0=None, **params):
     t = np.asarray(t, dtype=float)
     resp = control.forced_response(control.ss(A, B, C, D), T=t, U=np.array([u(tt) for tt in t]))
     return resp.time, resp.outputs
+
+
+# ---- the design (chapter 10) ----
+__all__ += ["frequencies", "margin", "margin_frequencies", "tracking_upper", "tracking_lower",
+            "tracking_max_frequency", "problem", "controller", "prefilter", "nominal_pid",
+            "simulate_closed_loop_nonlinear"]
+
+from ..problem import Problem  # noqa: E402
+
+_s = control.tf("s")
+
+#: Design frequencies (rad/s): the tracking band 0.1–10 rad/s and the loop's crossover region. The
+#: resonance range (about 470–1850 rad/s over the box) is covered by :data:`margin_frequencies`.
+frequencies = np.array([0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0])
+#: The robust margin |T| ≤ M at every frequency (linear): M = 1.2 (gain margin ≥ 5.3 dB, phase margin ≥ 49°).
+margin = 1.2
+#: Thirty frequencies across the hydraulic resonance range where only the margin is imposed: every
+#: plant has its own lightly damped resonance somewhere there, so sparse bounds leave gaps.
+margin_frequencies = np.geomspace(250.0, 3000.0, 30)
+#: Tracking models from the step requirements (chapter 05, ``specs.tracking_models(5, 0.7, 3.5)``,
+#: rounded): the fastest allowed response overshoots 5 % with a 0.7 s rise time, the slowest settles
+#: (2 %) in 3.5 s, without overshoot. They are as tight as the family allows with a gain-stabilised
+#: resonance: 0.6/3.0 s already break the margin between the design frequencies (chapter 10).
+tracking_upper = (1.0043 * _s + 7.9202) / (_s ** 2 + 3.9430 * _s + 7.9202)
+tracking_lower = 25.953 / (_s ** 3 + 12.12 * _s ** 2 + 32.976 * _s + 25.953)
+#: Tracking is imposed up to 10 rad/s (rad/s).
+tracking_max_frequency = 10.0
+#: The design problem (templates from the 1024 vertices and the nominal).
+problem = Problem(plant, frequencies, margin=margin, tracking=(tracking_upper, tracking_lower),
+                  tracking_max_frequency=tracking_max_frequency, template_method="vertices",
+                  margin_frequencies=margin_frequencies)
+#: The controller (chapter 10): the PDD2 numerator k_p + k_d s + k_d2 s² over s (1 + s/300)², i.e.
+#: the PDD2 optimum of ``fixed_structure(problem.bounds, plant.tf()/s, "lead-lag", poles=(300, 300),
+#: u_contour=problem.u_contour)`` (integral action folded into the plant: leakage removed the
+#: plant's integrator; the double roll-off at 300 rad/s keeps every resonance under the M-contour),
+#: then its integral gain raised 15 % and the rest 3 % to widen the prefilter's band at 0.1–0.2 rad/s,
+#: where the optimum touched the tracking bound. Rounded.
+controller = (3.412e-3 + 3.316e-3 * _s + 2.81e-9 * _s ** 2) / (_s * (1 + _s / 300.0) ** 2)
+#: The prefilter (chapter 10): ``prefilter.fit`` of order 2 into the band of the vertices and 2000 random
+#: plants at the tracking frequencies (ω_n = 3.70 rad/s, ζ = 1.62: two real poles), rounded.
+prefilter = 1 / (0.07305 * _s ** 2 + 0.8749 * _s + 1)
+#: A PID tuned on the nominal plant alone, for the comparison of chapter 10: the QFT loop's nominal
+#: crossover (9.13 rad/s), integral corner at a third of it, derivative corner at three times it with
+#: a filter a decade above: k_p + k_i/s + k_d s/(1 + s/N). It knows nothing of the family.
+nominal_pid = 3.2213e-3 + 9.8033e-3 / _s + 1.1761e-4 * _s / (1 + _s / 91.3)
+
+
+
+def _state_space(G, name):
+    """(A, B, C, D) of a proper SISO TransferFunction (None → the identity: no states)."""
+    if G is None:
+        return np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.ones((1, 1))
+    num = np.trim_zeros(np.ravel(np.asarray(G.num[0][0], float)), "f")
+    den = np.trim_zeros(np.ravel(np.asarray(G.den[0][0], float)), "f")
+    if num.size > den.size:
+        raise ValueError(f"{name} is improper (more zeros than poles): realise it first, e.g. with "
+                         "qftedu.shaping.fixed.roll_off")
+    ss = control.ss(G)
+    return (np.asarray(ss.A, float), np.asarray(ss.B, float), np.asarray(ss.C, float), np.asarray(ss.D, float))
+
+
+def simulate_closed_loop_nonlinear(r, t, K, F=None, F0=None, method: str = "LSODA", rtol: float = 1e-7, **params):
+    """The non-linear actuator in closed loop with the (proper) controller ``K`` and prefilter ``F``
+    (TransferFunctions; F None for none), from the operating point at the contact force F0 (N).
+
+    ``r(t)``: the force reference about F0 (N, a callable); the loop is u = u_op + K·(F·r − (F_e − F0)),
+    with u_op the operating point's command (the feedforward that holds F0, so the controller acts
+    on deviations as in the linear design). Controller, prefilter and plant are integrated together
+    in one ``solve_ivp`` (stiff-aware ``method``). Returns ``(t, F_e − F0, u − u_op, states)``.
+    """
+    p = {**nominal_parameters(), **params}
+    op = operating_point(F0, **p)
+    Fop = CONSTANTS["F0"] if F0 is None else F0
+    x0 = np.array([float(op[k]) for k in ("xv", "P1", "P2", "x", "v")])
+    u_op = float(op["u"])
+    Ak, Bk, Ck, Dk = _state_space(K, "K")
+    Af, Bf, Cf, Df = _state_space(F, "F")
+    nk, nf = Ak.shape[0], Af.shape[0]
+    t = np.asarray(t, dtype=float)
+
+    def force(x):
+        return p["ke"] * x[3] + p["be"] * x[4] if x[3] > 0 else 0.0
+
+    def parts(tt, z):
+        x, xk, xf = z[:5], z[5:5 + nk], z[5 + nk:]
+        ref = float((Cf @ xf)[0] + Df[0, 0] * r(tt)) if nf else float(Df[0, 0] * r(tt))
+        e = ref - (force(x) - Fop)
+        du = float((Ck @ xk)[0] + Dk[0, 0] * e) if nk else float(Dk[0, 0] * e)
+        return x, xk, xf, e, du
+
+    def f(tt, z):
+        x, xk, xf, e, du = parts(tt, z)
+        return np.concatenate([rhs(tt, x, u_op + du, p, x0[3]), Ak @ xk + Bk[:, 0] * e,
+                               Af @ xf + Bf[:, 0] * r(tt)])
+
+    z0 = np.concatenate([x0, np.zeros(nk + nf)])
+    atol = np.concatenate([[1e-12, 1e-1, 1e-1, 1e-12, 1e-9], np.full(nk + nf, 1e-9)])
+    sol = solve_ivp(f, (t[0], t[-1]), z0, t_eval=t, method=method, rtol=rtol, atol=atol,
+                    max_step=(t[-1] - t[0]) / 400)
+    if not sol.success:
+        raise RuntimeError(f"the closed-loop non-linear simulation failed: {sol.message}")
+    out = [parts(tt, z) for tt, z in zip(sol.t, sol.y.T)]
+    dF = np.array([force(o[0]) - Fop for o in out])
+    du = np.array([o[4] for o in out])
+    return sol.t, dF, du, sol.y[:5]
