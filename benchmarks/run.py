@@ -151,6 +151,21 @@ def template_10_params_s():
     return median_time(lambda: (plant.template(w, "vertices"), plant.template(w, "random", n=4000)), repeat=3)
 
 
+@bench("actuator_bounds_s", "s", "<= 1")
+def actuator_bounds_s():
+    """Templates (the 1,024 vertices and the nominal at 41 frequencies) and every bound (margin,
+    tracking, U-contour) of the hydraulic-actuator case, from scratch."""
+    import qftedu
+    from qftedu.cases import hydraulic_actuator as hy
+
+    def build():
+        pr = qftedu.Problem(hy.plant, hy.frequencies, margin=hy.margin, tracking=(hy.tracking_upper, hy.tracking_lower),
+                            tracking_max_frequency=hy.tracking_max_frequency, template_method="vertices",
+                            margin_frequencies=hy.margin_frequencies)
+        pr.bounds, pr.u_contour  # noqa: B018
+    return median_time(build, repeat=3)
+
+
 @bench("course_execution_s", "s", "<= 300")
 def course_execution_s():
     """Executing every chapter notebook from a fresh kernel (nbclient), one after another."""
