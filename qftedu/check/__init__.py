@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Result", "number", "db", "degrees", "relative", "integer", "boolean", "sequence", "all_of"]
+__all__ = ["Result", "number", "db", "degrees", "relative", "integer", "boolean", "sequence", "array", "all_of"]
 
 
 @dataclass(frozen=True)
@@ -120,6 +120,20 @@ def sequence(answer, n: int, name: str):
             f"{len(items)} values" if items is not None else type(answer).__name__)
         return None, _fail(name, f"expected {n} values, got {got}.")
     return items, None
+
+
+def array(answer, shape, name: str):
+    """``(float array, None)`` if ``answer`` is a finite real array of ``shape``, else
+    ``(None, failing Result)`` saying what was expected."""
+    try:
+        a = np.asarray(answer, dtype=float)
+    except (TypeError, ValueError):
+        return None, _fail(name, f"expected a numeric array of shape {shape}, got {type(answer).__name__}.")
+    if a.shape != shape:
+        return None, _fail(name, f"expected shape {shape}, got {a.shape}.")
+    if not np.all(np.isfinite(a)):
+        return None, _fail(name, "expected finite numbers.")
+    return a, None
 
 
 def all_of(*results: Result) -> Result:

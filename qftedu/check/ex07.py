@@ -14,7 +14,7 @@ from ..cases import bryant_halikias
 from ..shaping import lp
 from ..shaping.realise import fit_minimum_phase
 from ..systems import frequency_response, phase_deg
-from . import _fail, _ok, all_of, boolean, db, degrees, integer, number, relative
+from . import array, _fail, _ok, all_of, boolean, db, degrees, integer, number, relative
 
 #: Q1: a piecewise-linear gain: 0 dB up to 1 rad/s, −20 dB/decade to 100 rad/s, flat (−40 dB) above;
 #: the phase is asked at this frequency (rad/s).
@@ -36,19 +36,6 @@ Q4_CORNERS = (0.1, 0.3)
 Q5_CORNERS = (0.1, 100.0)
 Q5_GRID = np.geomspace(1e-3, 1e4, 141)
 Q5_TOL_DB = 0.25
-
-
-def _array(answer, shape, name):
-    """(float array, None) if ``answer`` is a finite real array of ``shape``, else (None, failing Result)."""
-    try:
-        a = np.asarray(answer, dtype=float)
-    except (TypeError, ValueError):
-        return None, _fail(name, f"expected a numeric array of shape {shape}, got {type(answer).__name__}.")
-    if a.shape != shape:
-        return None, _fail(name, f"expected shape {shape}, got {a.shape}.")
-    if not np.all(np.isfinite(a)):
-        return None, _fail(name, "expected finite numbers.")
-    return a, None
 
 
 # ---- Q1 ------------------------------------------------------------------------------------------
@@ -84,7 +71,7 @@ def phase_row(row, phase_pred, error_deg):
     """Q2: the phase-matrix row C[0] at 2 rad/s (41 values), the predicted phase of 1/(s + 1) there and
     its error (predicted − exact, degrees)."""
     C, pred, err = q2_expected()
-    a, bad = _array(row, C.shape, "row")
+    a, bad = array(row, C.shape, "row")
     if bad is not None:
         r_row = bad
     elif np.allclose(a, np.degrees(C), rtol=1e-6, atol=1e-9):

@@ -12,7 +12,7 @@ from .. import stability
 from ..cases import horowitz, zolotas_halikias
 from ..problem import Problem
 from ..shaping import fixed as _fixed
-from . import _fail, _ok, all_of, boolean, db, degrees, number, relative
+from . import array, _fail, _ok, all_of, boolean, db, degrees, number, relative
 
 #: Q1: the frequencies (rad/s) and phases (degrees) prescribed for the PID.
 PHASE_W = (1.0, 10.0)
@@ -51,19 +51,6 @@ def _pid_response(x, w):
     return x[0] + 1j * (x[2] * w - x[1] / w)
 
 
-def _array(answer, shape, name):
-    """(float array, None) if ``answer`` is a finite real array of ``shape``, else (None, failing Result)."""
-    try:
-        a = np.asarray(answer, dtype=float)
-    except (TypeError, ValueError):
-        return None, _fail(name, f"expected a numeric array of shape {shape}, got {type(answer).__name__}.")
-    if a.shape != shape:
-        return None, _fail(name, f"expected shape {shape}, got {a.shape}.")
-    if not np.all(np.isfinite(a)):
-        return None, _fail(name, "expected finite numbers.")
-    return a, None
-
-
 # ---- Q1 ------------------------------------------------------------------------------------------------
 def _phase_matrix():
     w = np.asarray(PHASE_W)
@@ -73,7 +60,7 @@ def _phase_matrix():
 def phase_equations(A, x):
     """Q1: the 2×3 phase equations of a PID with −10° at 1 rad/s and 30° at 10 rad/s, and a null direction x."""
     out = []
-    a, bad = _array(A, (2, 3), "A")
+    a, bad = array(A, (2, 3), "A")
     if bad is not None:
         out.append(bad)
     elif np.allclose(a, _phase_matrix(), rtol=1e-4, atol=1e-8):
@@ -81,7 +68,7 @@ def phase_equations(A, x):
     else:
         out.append(_fail("A", "its rows are not [tan θ, 1/ω, −ω] for the two prescribed phases.",
                          "one row per frequency, in the order given (1 rad/s first); θ in radians inside tan."))
-    v, bad = _array(x, (3,), "x")
+    v, bad = array(x, (3,), "x")
     if bad is not None:
         out.append(bad)
     elif not np.all(v > 0):
