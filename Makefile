@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.qftedu-installed
 ROOT_FLAG := $(if $(filter 0,$(shell id -u)),--allow-root,)
 
-.PHONY: lab test bench install clean
+.PHONY: lab test bench html install clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -31,5 +31,9 @@ test: install
 bench: install
 	@MPLBACKEND=Agg $(BIN)/python benchmarks/run.py $(BENCH)
 
+## make html: the course as a static site in site/ (every chapter and the released exercises, executed)
+html: install
+	@MPLBACKEND=Agg $(BIN)/python tools/build_site.py --out site
+
 clean:
-	rm -rf $(VENV) .pytest_cache
+	rm -rf $(VENV) .pytest_cache site

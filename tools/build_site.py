@@ -1,0 +1,138 @@
+"""Build the course as a static site (``make html``): every chapter and the released exercises
+executed from a fresh kernel, with figures embedded, rendered to ``site/`` by nbconvert, with an
+index page (the chapter map) and previous / index / next links on every page.
+
+Offline: nbconvert's own template and styles, nothing downloaded (formulas are typeset by MathJax
+when the page is viewed). A page whose execution raises, or that would show a traceback, fails the
+build. Exercises are released first (solutions stubbed, hidden tests removed); their answer and
+test cells are shown, not run, so that a reader sees the questions without a wall of
+NotImplementedError.
+
+Usage: python tools/build_site.py [--out site]
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import nbformat
+from nbclient import NotebookClient
+from nbconvert import HTMLExporter
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+
+def _links_to_html(text: str) -> str:
+    """Markdown links to notebooks → links to their pages."""
+    return re.sub(r"\(([^()\s]+?)\.ipynb(#[^()\s]*)?\)", lambda m: f"({m.group(1)}.html{m.group(2) or ''})", text)
+
+
+def _nav(prev, up, nxt) -> str:
+    parts = []
+    parts.append(f"[← {prev[1]}]({prev[0]})" if prev else "")
+    parts.append(f"[course index]({up})")
+    parts.append(f"[{nxt[1]} →]({nxt[0]})" if nxt else "")
+    return " · ".join(p for p in parts if p)
+
+
+def _title(nb, fallback):
+    for cell in nb.cells:
+        if cell.cell_type == "markdown":
+            m = re.search(r"^#\s+(.+)$", cell.source, re.M)
+            if m:
+                return m.group(1).strip()
+    return fallback
+
+
+def _execute(nb, path: Path, skip=lambda cell: False):
+    """Execute ``nb`` (cells for which ``skip`` is true are shown, not run). Raises on any error."""
+    run = nbformat.reads(nbformat.writes(nb), as_version=4)
+    skipped = []
+    for i, cell in enumerate(run.cells):
+        if cell.cell_type == "code" and skip(cell):
+            skipped.append((i, cell.source))
+            cell.source = ""
+    NotebookClient(run, timeout=900, kernel_name="python3", allow_errors=False,
+                   resources={"metadata": {"path": str(path.parent)}}).execute()
+    for i, src in skipped:
+        run.cells[i].source = src
+        run.cells[i].outputs, run.cells[i].execution_count = [], None
+    for cell in run.cells:
+        for out in cell.get("outputs", []):
+            if out.get("output_type") == "error" or "Traceback (most recent call last)" in str(out.get("text", "")):
+                raise RuntimeError(f"{path.name}: a cell shows a traceback")
+    return run
+
+
+def build(out: Path) -> list:
+    os.environ["QFTEDU_BACKEND"] = "inline"     # figures as embedded PNGs
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    from qftedu import grading
+
+    exporter = HTMLExporter(template_name="lab")
+    if out.exists():
+        shutil.rmtree(out)
+    (out / "chapters").mkdir(parents=True)
+    (out / "exercises").mkdir(parents=True)
+    chapters = sorted((ROOT / "chapters").glob("[0-9][0-9]-*.ipynb"))
+    with tempfile.TemporaryDirectory() as tmp:
+        released = grading.release(sorted((ROOT / "exercises").glob("[0-9][0-9]-*.ipynb")), tmp)
+        pages = [("chapters", p, p) for p in chapters] + [("exercises", p, ROOT / "exercises" / p.name) for p in released]
+        written = []
+        titles = {}
+        notebooks = {}
+        for kind, src, home in pages:
+            nb = nbformat.read(src, as_version=4)
+            titles[(kind, src.stem)] = _title(nb, src.stem)
+            notebooks[(kind, src.stem)] = (nb, home)
+        for kind in ("chapters", "exercises"):
+            keys = [k for k in notebooks if k[0] == kind]
+            for i, key in enumerate(keys):
+                nb, home = notebooks[key]
+                t0 = time.perf_counter()
+                if kind == "exercises":
+                    graded = lambda c: bool(c.metadata.get("nbgrader", {}).get("solution") or c.metadata.get("nbgrader", {}).get("grade"))
+                    run = _execute(nb, home, skip=graded)
+                else:
+                    run = _execute(nb, home)
+                prev = (f"{keys[i - 1][1]}.html", titles[keys[i - 1]]) if i else None
+                nxt = (f"{keys[i + 1][1]}.html", titles[keys[i + 1]]) if i + 1 < len(keys) else None
+                nav = _nav(prev, "../index.html", nxt)
+                for cell in run.cells:
+                    if cell.cell_type == "markdown":
+                        cell.source = _links_to_html(cell.source).replace("(../exercises/", "(../exercises/")
+                run.cells.insert(0, nbformat.v4.new_markdown_cell(nav))
+                run.cells.append(nbformat.v4.new_markdown_cell(nav))
+                body, _ = exporter.from_notebook_node(run, resources={"metadata": {"name": titles[key]}})
+                page = out / kind / f"{key[1]}.html"
+                page.write_text(body)
+                written.append(page)
+                print(f"{page.relative_to(out)}  ({time.perf_counter() - t0:.0f} s)", flush=True)
+    index = nbformat.read(ROOT / "index.ipynb", as_version=4)
+    for cell in index.cells:
+        if cell.cell_type == "markdown":
+            cell.source = _links_to_html(cell.source)
+    body, _ = exporter.from_notebook_node(index, resources={"metadata": {"name": "qftedu"}})
+    (out / "index.html").write_text(body)
+    written.append(out / "index.html")
+    return written
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default=str(ROOT / "site"))
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    pages = build(out)
+    print(f"wrote {len(pages)} pages to {out}; serve with: python -m http.server -d {out} 8000")
+
+
+if __name__ == "__main__":
+    main()
