@@ -2,8 +2,8 @@
 executed from a fresh kernel, with figures embedded, rendered to ``site/`` by nbconvert, with an
 index page (the chapter map) and previous / index / next links on every page.
 
-Offline: nbconvert's own template and styles, nothing downloaded (formulas are typeset by MathJax
-when the page is viewed). A page whose execution raises, or that would show a traceback, fails the
+Offline: nbconvert's own template and styles, and a local copy of MathJax in ``site/mathjax``;
+nothing is downloaded, to build or to read. A page whose execution raises, or that would show a traceback, fails the
 build. Exercises are released first (solutions stubbed, hidden tests removed); their answer and
 test cells are shown, not run, so that a reader sees the questions without a wall of
 NotImplementedError.
@@ -71,16 +71,37 @@ def _execute(nb, path: Path, skip=lambda cell: False):
     return run
 
 
+def _local_mathjax(out: Path):
+    """Copy MathJax (from the jupyter-server-mathjax package) into the site, so that formulas are
+    typeset without a network; returns its URL relative to the site root, or None (then the page
+    loads MathJax from nbconvert's default CDN when viewed)."""
+    try:
+        import jupyter_server_mathjax
+    except ImportError:
+        return None
+    src = Path(jupyter_server_mathjax.__file__).parent / "static"
+    shutil.copytree(src, out / "mathjax")
+    return "mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full,Safe"   # the configs that package ships
+
+
 def build(out: Path) -> list:
     os.environ["QFTEDU_BACKEND"] = "inline"     # figures as embedded PNGs
     os.environ.setdefault("MPLBACKEND", "Agg")
     from qftedu import grading
 
-    exporter = HTMLExporter(template_name="lab")
     if out.exists():
         shutil.rmtree(out)
     (out / "chapters").mkdir(parents=True)
     (out / "exercises").mkdir(parents=True)
+    mathjax = _local_mathjax(out)
+
+    def exporter_for(depth):
+        ex = HTMLExporter(template_name="lab")
+        if mathjax:
+            ex.mathjax_url = "../" * depth + mathjax
+        return ex
+
+    exporter = exporter_for(1)
     chapters = sorted((ROOT / "chapters").glob("[0-9][0-9]-*.ipynb"))
     with tempfile.TemporaryDirectory() as tmp:
         released = grading.release(sorted((ROOT / "exercises").glob("[0-9][0-9]-*.ipynb")), tmp)
@@ -119,7 +140,7 @@ def build(out: Path) -> list:
     for cell in index.cells:
         if cell.cell_type == "markdown":
             cell.source = _links_to_html(cell.source)
-    body, _ = exporter.from_notebook_node(index, resources={"metadata": {"name": "qftedu"}})
+    body, _ = exporter_for(0).from_notebook_node(index, resources={"metadata": {"name": "qftedu"}})
     (out / "index.html").write_text(body)
     written.append(out / "index.html")
     return written
