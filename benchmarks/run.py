@@ -98,12 +98,11 @@ def bounds_vs_numpy_pass():
 @bench("lp_solve_200_s", "s", "< 1")
 def lp_solve_200_s():
     """One LP of the Bryant–Halikias design: 200 log-gain variables, 74 bound frequencies."""
-    from qftedu.bounds import combine
     from qftedu.cases import bryant_halikias as bh
     from qftedu.shaping import LPModel, lp
 
     pr = bh.problem
-    B = combine(pr.bounds, lp.u_contour_at(pr.u_contour, np.geomspace(pr.bounds.w.max() * 1.5, 2e5, 10)))
+    B = lp.with_u_contour(pr.bounds, pr.u_contour)
     model = LPModel(B, pr.nominal, lp.default_grid(B), 0, 1, 40.0, 0.3, tail_high=pr.bounds.w.max())
     L = bh.published_controller * pr.nominal
     from qftedu.systems import frequency_response, phase_deg

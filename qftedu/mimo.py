@@ -19,7 +19,6 @@ template. Responses are numpy arrays with the frequency first and the matrix ind
 from __future__ import annotations
 
 import functools
-import inspect
 
 import control
 import numpy as np
@@ -44,8 +43,6 @@ class UncertainMIMOPlant:
         if not callable(model):
             raise TypeError("model must be a callable model(s, **params) returning an m×m nested list")
         self.model = model
-        sig = inspect.signature(model)
-        probe = UncertainPlant(lambda s, **kw: 1.0, nominal=None) if False else None  # noqa: F841
         first = UncertainPlant(self._entry(0, 0), nominal=nominal, **ranges)
         value = model(1j, **first.nominal)
         try:
@@ -59,7 +56,6 @@ class UncertainMIMOPlant:
                          for j in range(m)] for i in range(m)]
         self._first = first
         self.names, self.nominal, self.ranges = first.names, first.nominal, first.ranges
-        del sig
 
     def _entry(self, i, j):
         model = self.model
@@ -153,9 +149,15 @@ def mobius_coefficients(P, g, k: int, i: int, j: int):
     return A, B, d0, d1 - d0
 
 
+def _family(plant, method, n):
+    """The parameter sets of ``method`` (``grid`` with n points a parameter, ``random`` with n
+    draws, or ``vertices``), the nominal first."""
+    params = getattr(plant, method)(n) if method != "vertices" else plant.vertices()
+    return {k: np.concatenate([[plant.nominal[k]], np.asarray(v, float)]) for k, v in params.items()}
+
+
 def _closed_responses(plant, w, params, closed):
     P = plant.response(w, params)
-    m = plant.size
     g = np.zeros(P.shape[:-1], dtype=complex)
     for j, G in closed.items():
         g[..., j] = np.asarray(G(1j * np.asarray(w, float)), dtype=complex).reshape(-1)[:, None]
@@ -167,8 +169,7 @@ def effective_template(plant: UncertainMIMOPlant, w, k: int, closed: dict, metho
     in ``closed`` ({index: controller TF}) closed, over the parameter sets of ``method`` (``grid``
     with n points a parameter, ``random`` with n draws, or ``vertices``), the nominal first."""
     w = np.atleast_1d(np.asarray(w, dtype=float))
-    params = getattr(plant, method)(n) if method != "vertices" else plant.vertices()
-    params = {kk: np.concatenate([[plant.nominal[kk]], np.asarray(v, float)]) for kk, v in params.items()}
+    params = _family(plant, method, n)
     P, g = _closed_responses(plant, w, params, closed)
     pe = effective_plant(P, g, k, list(closed))
     return Template(w, pe, 0, params)
@@ -180,8 +181,7 @@ def coupling_bounds(plant: UncertainMIMOPlant, w, k: int, closed: dict, i: int, 
     over the family, with the loops in ``closed`` closed and the others open: a
     :func:`qftedu.bounds.bilinear` bound set on L0 = g_k·p_k,eff(nominal)."""
     w = np.atleast_1d(np.asarray(w, dtype=float))
-    params = getattr(plant, method)(n) if method != "vertices" else plant.vertices()
-    params = {kk: np.concatenate([[plant.nominal[kk]], np.asarray(v, float)]) for kk, v in params.items()}
+    params = _family(plant, method, n)
     P, g = _closed_responses(plant, w, params, closed)
     A, B, C, D = mobius_coefficients(P, g, k, i, j)
     p0 = effective_plant(P, g, k, list(closed))[:, 0]

@@ -235,7 +235,7 @@ def _polish(F, grid, g, w, target, half):
     num = np.trim_zeros(np.ravel(np.asarray(F.num[0][0], float)), "f")
     den = np.trim_zeros(np.ravel(np.asarray(F.den[0][0], float)), "f")
     num, den = num / den[-1], den / den[-1]
-    nn, nd = num.size, den.size
+    nn = num.size
 
     def build(x):
         b = np.concatenate([x[:nn - 1], [1.0]])          # N(0) = D(0) = 1

@@ -43,9 +43,21 @@ from ..systems import as_siso, frequency_response, phase_deg
 from .fixed import u_contour_at
 from .realise import fit_minimum_phase
 
-__all__ = ["linear_program", "solve_lp", "LPModel", "LPSolution", "LPDesign", "linearise", "default_grid"]
+__all__ = ["linear_program", "solve_lp", "LPModel", "LPSolution", "LPDesign", "linearise", "default_grid",
+           "with_u_contour"]
 
 _LN = np.log(10.0) / 20.0
+
+
+def with_u_contour(bounds, u_contour, grid=None):
+    """The bounds the LP works with: ``bounds`` and, if ``u_contour`` is given, that contour at ten
+    frequencies from 1.5× the highest bound frequency to the top of the grid ÷ 1.5 (``grid``, rad/s,
+    default :func:`default_grid` of ``bounds``)."""
+    if u_contour is None:
+        return bounds
+    top = bounds.w.max()
+    g_top = (default_grid(bounds) if grid is None else np.asarray(grid, dtype=float))[-1]
+    return combine(bounds, u_contour_at(u_contour, np.geomspace(top * 1.5, g_top / 1.5, 10)))
 
 
 def default_grid(bounds, n: int = 200, decades: float = 2.0) -> np.ndarray:
@@ -400,9 +412,7 @@ def linear_program(bounds, nominal, grid=None, integrators: int = 0, relative_de
     as_siso(P0, "nominal")
     top = bounds.w.max()      # above it the controller's slope is its relative degree's
     bounds_in = bounds
-    if u_contour is not None:
-        g_top = (default_grid(bounds) if grid is None else np.asarray(grid))[-1]
-        bounds = combine(bounds, u_contour_at(u_contour, np.geomspace(top * 1.5, g_top / 1.5, 10)))
+    bounds = with_u_contour(bounds, u_contour, grid)
     grid = default_grid(bounds) if grid is None else np.asarray(grid, dtype=float)
     model = LPModel(bounds, P0, grid, integrators, relative_degree, slope_max_db, corner_decades, tail_high=top)
     w, nw = bounds.w, bounds.w.size

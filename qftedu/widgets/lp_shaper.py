@@ -23,10 +23,8 @@ import numpy as np
 from matplotlib.patches import Rectangle
 
 from .. import stability
-from ..bounds import combine
 from ..nichols import nichols_coordinates
 from ..shaping import lp
-from ..shaping.fixed import u_contour_at
 from ..shaping.realise import fit_minimum_phase
 from ..systems import frequency_response
 from ._base import Widget
@@ -40,12 +38,7 @@ def lp_bounds(problem, grid=None):
     """The bounds the LP of :func:`~qftedu.shaping.linear_program` works with: the problem's
     bounds and, when it has a U-contour, that contour at ten frequencies between 1.5× the highest
     bound frequency and the top of the grid ÷ 1.5."""
-    B = problem.bounds
-    if problem.u_contour is None:
-        return B
-    top = B.w.max()
-    g_top = (lp.default_grid(B) if grid is None else np.asarray(grid))[-1]
-    return combine(B, u_contour_at(problem.u_contour, np.geomspace(top * 1.5, g_top / 1.5, 10)))
+    return lp.with_u_contour(problem.bounds, problem.u_contour, grid)
 
 
 @lru_cache(maxsize=4)
