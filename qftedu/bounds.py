@@ -31,6 +31,16 @@ __all__ = [
 
 #: The default phase grid of the bounds: −360° … 0° in steps of 1° (361 phases).
 PHASES = np.linspace(-360.0, 0.0, 361)
+#: Elements (float64) of the (phases × points) blocks that the owners' gain scan works on at once:
+#: about 512 kB, to stay in a core's cache.
+_BLOCK = 65536
+#: The owners' gain scan (:func:`_owners`) skips inside blocks of at most this many dB, and calls an
+#: owner clear where the runner-up is more than _CLEAR times the scale of u(u + 2c) away (rounding
+#: errors are ~1e-15 of it).
+_SKIP_DB = 8.0
+_CLEAR = 1e-9
+#: :func:`_union` works on the rows (phases) in this many groups of similar numbers of intervals.
+_UNION_GROUPS = 4
 #: Magnitudes of |L0| beyond ±this many dB count as "any gain" when judging feasibility.
 FEASIBLE_DB = 200.0
 
@@ -51,21 +61,29 @@ def _db(x):
 def _forbidden(a, b, c, cos_phi, offset_db):
     """Intervals of |L0| (dB) where a·x² + b·cosφ·x + c < 0 for x > 0, x = |L0|·10^(offset_db/20).
 
-    a, b, c, offset_db broadcast against cos_phi (phases × items). Returns (lo1, hi1, lo2, hi2),
-    the (at most two) forbidden intervals in dB of |L0|, NaN where absent, ±inf for unbounded.
+    a, b, c, offset_db broadcast against cos_phi (phases × items, or flat entries). Returns
+    (lo1, hi1, lo2, hi2), the (at most two) forbidden intervals in dB of |L0|, NaN where absent,
+    ±inf for unbounded.
     """
     B = b * cos_phi
     if np.all(np.asarray(a) > 0) and np.all(np.asarray(c) > 0):
         # the common case (margin M > 1, sensitivity W > 1): both roots share the sign of −B, so
         # there is one forbidden interval, between two positive roots, where B < 0 and disc > 0
-        disc = B * B - 4 * a * c
+        # (the roots and their logarithms are taken at the forbidden entries only)
+        disc = B * B
+        disc -= 4 * a * c
         ok = (disc > 0) & (B < 0)
-        q = -0.5 * (B - np.sqrt(np.where(ok, disc, 0.0)))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            r1, r2 = q / a, c / q
-        lo = np.where(ok, _db(np.minimum(r1, r2)) - offset_db, np.nan)
-        hi = np.where(ok, _db(np.maximum(r1, r2)) - offset_db, np.nan)
-        nan = np.full(B.shape, np.nan)
+
+        def at_ok(v):
+            return v if np.ndim(v) == 0 else np.broadcast_to(v, ok.shape)[ok]
+
+        a, c, off, B, disc = (at_ok(v) for v in (a, c, offset_db, B, disc))
+        q = -0.5 * (B - np.sqrt(disc))
+        r1, r2 = q / a, c / q
+        lo, hi = np.full(ok.shape, np.nan), np.full(ok.shape, np.nan)
+        lo[ok] = _db(np.minimum(r1, r2)) - off
+        hi[ok] = _db(np.maximum(r1, r2)) - off
+        nan = np.broadcast_to(np.nan, ok.shape)  # no second interval (a read-only view)
         return lo, hi, nan, nan
     a = np.broadcast_to(a, B.shape)
     c = np.broadcast_to(c, B.shape)
@@ -117,28 +135,49 @@ def _forbidden(a, b, c, cos_phi, offset_db):
 
 def _union(lo, hi):
     """Union of intervals per row. lo, hi: (rows, m) with NaN for absent. Returns padded
-    (rows, k) arrays of band starts and ends (NaN padding), bands sorted and disjoint."""
+    (rows, k) arrays of band starts and ends (NaN padding), bands sorted and disjoint.
+
+    One sort per row by the starts, absent intervals (and the empty ones starting at +inf) last;
+    the rows are then worked on in a few groups of similar counts of present intervals, each only
+    up to its largest count (most intervals are absent at most phases)."""
     rows, m = lo.shape
-    key = np.where(np.isnan(lo), np.inf, lo)
+    key = np.where(np.isnan(lo), np.inf, lo)          # (inf sorts much faster than NaN)
     order = np.argsort(key, axis=1)
-    lo_s = np.take_along_axis(lo, order, axis=1)
-    hi_s = np.take_along_axis(hi, order, axis=1)
-    valid = ~np.isnan(lo_s)
-    hi_cm = np.maximum.accumulate(np.where(valid, hi_s, -np.inf), axis=1)
-    prev = np.concatenate([np.full((rows, 1), -np.inf), hi_cm[:, :-1]], axis=1)
-    new = valid & (lo_s > prev)
-    new[:, 0] = valid[:, 0]  # the first interval of a row always starts a band (even at −inf)
-    nxt_new = np.concatenate([new[:, 1:] | ~valid[:, 1:], np.ones((rows, 1), dtype=bool)], axis=1)
-    last = valid & nxt_new
-    counts = new.sum(axis=1)
-    k = max(int(counts.max()) if rows else 0, 1)
+    counts = np.count_nonzero(key < np.inf, axis=1)
+    groups = [g for g in np.array_split(np.argsort(counts, kind="stable"), _UNION_GROUPS) if g.size]
+    parts = []
+    for g in groups:
+        flat = (order[g, :max(counts[g].max(), 1)] + m * g[:, None]).ravel()
+        parts.append(_sorted_union(lo.ravel()[flat], hi.ravel()[flat], counts[g]))
+    k = max([s.shape[1] for s, _ in parts], default=1)
     starts = np.full((rows, k), np.nan)
     ends = np.full((rows, k), np.nan)
-    band = np.cumsum(new, axis=1) - 1
-    r, c = np.nonzero(new)
-    starts[r, band[r, c]] = lo_s[r, c]
-    r, c = np.nonzero(last)
-    ends[r, band[r, c]] = hi_cm[r, c]
+    for g, (s, e) in zip(groups, parts):
+        starts[g, :s.shape[1]] = s
+        ends[g, :e.shape[1]] = e
+    return starts, ends
+
+
+def _sorted_union(lo_s, hi_s, counts):
+    """:func:`_union` of rows whose intervals are sorted by their starts, the ``counts`` present
+    ones first: lo_s, hi_s flat, (rows · width) row by row. With the running maximum of the ends,
+    an interval starts a new band where it begins beyond every earlier end, and a band ends at the
+    running maximum just before the next band's start."""
+    rows = counts.size
+    width = lo_s.size // rows
+    lo_s = lo_s.reshape(rows, width)
+    hi_cm = np.maximum.accumulate(hi_s.reshape(rows, width), axis=1)
+    new = np.arange(width) < counts[:, None]   # the first interval of a row always starts a band
+    new[:, 1:] &= lo_s[:, 1:] > hi_cm[:, :-1]
+    r, c = np.nonzero(new)                            # band starts, row by row
+    band = np.arange(r.size) - np.searchsorted(r, r)  # the band's number in its row
+    k = max(int(band.max()) + 1 if r.size else 0, 1)
+    last = np.r_[r[1:] != r[:-1], True] if r.size else np.zeros(0, dtype=bool)
+    stop = np.where(last, counts[r], np.r_[c[1:], 0]) - 1   # a band's last interval
+    starts = np.full((rows, k), np.nan)
+    ends = np.full((rows, k), np.nan)
+    starts[r, band] = lo_s[r, c]
+    ends[r, band] = hi_cm[r, stop]
     return starts, ends
 
 
@@ -334,6 +373,54 @@ def _bands(intervals, tpl: Template, i: int, phases, fill: bool):
     return _union(np.hstack(los), np.hstack(his))
 
 
+def _forbidden_half_width(a, b, c) -> float:
+    """How far (radians) from −180° the loop phase φ of a point can be for a·x² + b·cosφ·x + c < 0
+    at some x > 0, with a margin far beyond rounding: where a, b, c > 0, that needs
+    cos φ < −2√(ac)/b; otherwise any phase (π)."""
+    a, b, c = (np.asarray(v, dtype=float) for v in (a, b, c))
+    if not (np.all(a > 0) and np.all(b > 0) and np.all(c > 0)):
+        return np.pi
+    least = float(np.min(2.0 * np.sqrt(a * c) / b))
+    return float(np.arccos(np.clip(least - 1e-9, -1.0, 1.0))) + 1e-9
+
+
+def _near_critical_phase(phi, theta, half_width):
+    """The (row, column) entries, as two flat index arrays, where the loop phase φ_row + θ_col
+    (radians) lies within ``half_width`` of −180° (mod 360°). Each row's entries are the points
+    whose θ falls in a window, found by bisection in the sorted θ (one window per turn)."""
+    rows = np.arange(phi.size)
+    if half_width >= np.pi:
+        return np.repeat(rows, theta.size), np.tile(np.arange(theta.size), phi.size)
+    order = np.argsort(theta, kind="stable")
+    ts = theta[order]
+    turns = np.arange(np.floor((ts[0] + phi.min() - half_width) / (2 * np.pi) - 0.5),
+                      np.ceil((ts[-1] + phi.max() + half_width) / (2 * np.pi) - 0.5) + 1)
+    centre = ((2 * turns + 1) * np.pi)[:, None] - phi[None, :]     # (turns, rows): θ at −180°
+    start = np.searchsorted(ts, (centre - half_width).ravel(), side="left")
+    count = np.searchsorted(ts, (centre + half_width).ravel(), side="right") - start
+    first = np.cumsum(count) - count
+    pos = np.arange(count.sum()) - np.repeat(first - start, count)
+    return np.repeat(np.tile(rows, turns.size), count), order[pos]
+
+
+def _spread_out(v, r, j, shape):
+    """The values ``v`` at entries (r, j) of a NaN array of ``shape`` (a read-only NaN view if all
+    are NaN): intervals found at some entries, none at the others."""
+    if np.all(np.isnan(v)):
+        return np.broadcast_to(np.nan, shape)
+    out = np.full(shape, np.nan)
+    out[r, j] = v
+    return out
+
+
+def _distinct_columns(tpl: Template, i: int) -> np.ndarray:
+    """The columns of frequency ``i`` without repeats of a column (same point, same continuous
+    phase), in order: repeats, such as the outline reduction's padding, add nothing to a union of
+    forbidden intervals."""
+    key = np.stack([tpl.points[i].real, tpl.points[i].imag, tpl.relative_phase_deg[i]], axis=1)
+    return np.sort(np.unique(key, axis=0, return_index=True)[1])
+
+
 def _reduced(tpl: Template, max_points: int):
     """The template's outline if it has more than ``max_points`` points, else None."""
     return tpl.boundary() if tpl.n > max_points else None
@@ -371,11 +458,17 @@ def _point_bound(kind, tpl, W, coeffs, closed_loop, phases, weight_name="W", max
     rel_phase = np.radians(work.relative_phase_deg)   # θ − θ0
     rel_db = work.mag_db - work.mag_db[:, [work.nominal]]  # |p|/|p0| in dB
     lo_all, hi_all = [], []
-    phi0 = np.radians(phases)[:, None]
+    phi = np.radians(phases)
     for i in range(work.w.size):
-        a, b, c = coeffs(Wv[i], np.abs(work.points[i]))
-        cos_phi = np.cos(phi0 + rel_phase[i][None, :])
-        s_, e_ = _bands(_forbidden(a, b, c, cos_phi, rel_db[i][None, :]), tpl, i, phases, red is not None)
+        cols = _distinct_columns(work, i)
+        a, b, c = coeffs(Wv[i], np.abs(work.points[i, cols]))
+        theta = rel_phase[i, cols]
+        # only the (phase, point) entries whose loop phase can be forbidden are worked on
+        r, j = _near_critical_phase(phi, theta, _forbidden_half_width(a, b, c))
+        a, b, c = (v if np.ndim(v) == 0 else np.broadcast_to(v, theta.shape)[j] for v in (a, b, c))
+        ints = _forbidden(a, b, c, np.cos(phi[r] + theta[j]), rel_db[i, cols][j])
+        ints = [_spread_out(v, r, j, (phi.size, theta.size)) for v in ints]
+        s_, e_ = _bands(ints, tpl, i, phases, red is not None)
         lo_all.append(s_)
         hi_all.append(e_)
 
@@ -439,28 +532,90 @@ def _owners(ratio, phases, scan_db):
     smallest, u = 1/x: real arithmetic on (phases × points) per scanned gain. The scan covers the
     gains at which some template point's loop lies within ±40 dB (elsewhere |T| ≈ |L| or ≈ 1 and the
     owners no longer change), plus one gain beyond each end.
+
+    The gains are scanned in blocks (a new one every ``_SKIP_DB`` dB): all phases at the blocks'
+    ends, and inside a block only the phases whose owners differ at its two ends or are not clear
+    winners there (:func:`_scan`). This finds every owner of the full scan, the same columns: with
+    t = 1/gain, u(u + 2c)/t is linear in t for each point, so a point beaten by the same owner at
+    both ends of a block is beaten throughout it, and a margin of 1e-9 of the scale of u(u + 2c)
+    at the ends stays far above the rounding errors (~1e-15) over a block's few dB.
     """
     rho = np.abs(ratio)
-    c = np.cos(np.radians(phases)[:, None] + np.angle(ratio)[None, :])
+    c2 = 2.0 * np.cos(np.radians(phases)[:, None] + np.angle(ratio)[None, :])
     rel = 20 * np.log10(rho)
     inner = scan_db[(scan_db >= -40 - rel.max()) & (scan_db <= 40 - rel.min())]
     gains = np.unique(np.concatenate([[scan_db[0], scan_db[-1]], inner]))
-    amax, amin = [], []
-    for m in gains:
-        u = 1.0 / (10 ** (m / 20.0) * rho)
-        f = u * (u + 2.0 * c)
-        amax.append(f.argmin(axis=1))
-        amin.append(f.argmax(axis=1))
-    amax, amin = np.stack(amax, axis=1), np.stack(amin, axis=1)
+    scale = np.array([10 ** (m / 20.0) for m in gains])
+    u = 1.0 / (scale[:, None] * rho[None, :])        # (gains, points)
+    size = np.max(u * (u + 2.0), axis=1)            # the scale of u(u + 2c) at each gain
+    span = np.floor((gains - gains[0]) / _SKIP_DB)
+    ends = np.union1d(np.flatnonzero(np.r_[True, span[1:] != span[:-1]]),
+                      [1, gains.size - 2, gains.size - 1])
+    ends = ends[ends < gains.size]
+    f_min, f_max, clear = _scan(c2, u[ends], size[ends])
+    big, small = np.zeros(c2.shape, dtype=bool), np.zeros(c2.shape, dtype=bool)
+    _mark(big, np.arange(c2.shape[0]), f_min)
+    _mark(small, np.arange(c2.shape[0]), f_max)
+    for e in range(ends.size - 1):
+        if ends[e + 1] - ends[e] < 2:
+            continue
+        same = (f_min[:, e] == f_min[:, e + 1]) & (f_max[:, e] == f_max[:, e + 1])
+        rows = np.flatnonzero(~(same & clear[:, e] & clear[:, e + 1]))
+        if rows.size:
+            i_min, i_max, _ = _scan(c2[rows], u[ends[e] + 1:ends[e + 1]])
+            _mark(big, rows, i_min)
+            _mark(small, rows, i_max)
+    return _owner_sets(big), _owner_sets(small)
 
-    def padded(a):
-        # owners change quickly near the critical point: take each phase's and its neighbours'
-        a = np.hstack([a, np.roll(a, 1, axis=0), np.roll(a, -1, axis=0)])
-        rows = [np.unique(r) for r in a]
-        k = max(len(r) for r in rows)
-        return np.array([np.concatenate([r, np.full(k - len(r), r[0])]) for r in rows])
 
-    return padded(amax), padded(amin)
+def _scan(c2, u, size=None):
+    """For each gain of the owners' scan, the points where f = u(u + 2c) is smallest and largest:
+    c2 = 2c (phases × points), u (gains × points). Returns (argmin, argmax, clear), (phases, gains)
+    each; with ``size`` (per gain, the scale of f), ``clear`` says where both are clear winners:
+    the runner-up is more than ``_CLEAR``·size away, far beyond rounding (else None).
+
+    Works on blocks of phases small enough to stay in cache while every gain is scanned."""
+    rows, n = c2.shape
+    i_min = np.empty((rows, u.shape[0]), dtype=np.intp)
+    i_max = np.empty_like(i_min)
+    clear = None if size is None else np.empty(i_min.shape, dtype=bool)
+    step = max(1, _BLOCK // max(n, 1))
+    for b in range(0, rows, step):
+        blk = c2[b:b + step]
+        at = np.arange(blk.shape[0])
+        f = np.empty_like(blk)
+        for g in range(u.shape[0]):
+            np.multiply(np.add(u[g], blk, out=f), u[g], out=f)   # u (u + 2c)
+            lo, hi = f.argmin(axis=1), f.argmax(axis=1)
+            i_min[b:b + step, g], i_max[b:b + step, g] = lo, hi
+            if size is not None:
+                f_lo, f_hi = f[at, lo], f[at, hi]
+                f[at, lo] = f_hi                             # the runner-up to the smallest
+                second_lo = f.min(axis=1)
+                f[at, lo] = f_lo
+                f[at, hi] = f_lo                             # and to the largest
+                second_hi = f.max(axis=1)
+                clear[b:b + step, g] = ((second_lo - f_lo > _CLEAR * size[g])
+                                        & (f_hi - second_hi > _CLEAR * size[g]))
+    return i_min, i_max, clear
+
+
+def _mark(member, rows, cols):
+    """Set member[rows[i], cols[i, j]] for every i, j (a membership matrix over (phase, column))."""
+    member[rows[:, None], cols] = True
+
+
+def _owner_sets(member):
+    """The marked columns of each row of the membership matrix ``member`` (n_phi, points) and of
+    its neighbouring rows (owners change quickly near the critical point), ascending, padded by the
+    row's first: (n_phi, k). The marks are moved to the left of each row in column order."""
+    member = member | np.roll(member, 1, axis=0) | np.roll(member, -1, axis=0)
+    counts = member.sum(axis=1)
+    first = np.cumsum(counts) - counts
+    r, col = np.nonzero(member)                     # row by row, columns ascending
+    out = np.repeat(col[first][:, None], counts.max(), axis=1)
+    out[r, np.arange(r.size) - np.repeat(first, counts)] = col
+    return out
 
 
 def tracking(tpl, upper, lower, phases=None, max_points: int = 200, scan_step_db: float = 1.0) -> BoundSet:

@@ -34,6 +34,9 @@ def _check_frequencies(w) -> np.ndarray:
 class Template:
     """Values of a set of plants at each design frequency, with a nominal.
 
+    A Template is a value: its methods return new Templates and none changes it, and its rasters
+    (:meth:`raster`) are computed once and kept, so its arrays are not to be changed in place.
+
     Parameters
     ----------
     w : array (n_w,)
@@ -87,6 +90,7 @@ class Template:
                 raise ValueError("relative_phase_deg must equal arg(P/P0) modulo 360°")
             rel = principal + 360.0 * np.rint(off)
         self._rel = rel if relative_phase_deg is not None else None
+        self._rasters = {}  # (i, cells) -> raster(i, cells): a Template is not changed once built
 
     @property
     def n(self) -> int:
@@ -179,17 +183,25 @@ class Template:
         Returns ``(filled, x_edges, y_edges, cx, cy)``: ``filled[a, b]`` is True where cell (a, b)
         (phase a, magnitude b) holds a point or is enclosed by occupied cells; the edges are the
         cell boundaries in degrees (arg P/P0) and dB (|P|/|P0|); cx, cy the cell of each point.
-        Default size: about four points per cell, 8 to 64 cells a side.
+        Default size: about four points per cell, 8 to 64 cells a side. Computed once per
+        (i, cells) and kept (the outline reduction and the critical fill both use it): the arrays
+        returned are read-only.
         """
         cells = self._cells(cells)
-        x = self.relative_phase_deg[i]
-        y = self.mag_db[i] - self.mag_db[i, self.nominal]
-        cx, x_edges = _bins(x, cells)
-        cy, y_edges = _bins(y, cells)
-        occ = np.zeros((cells + 2, cells + 2), dtype=bool)
-        occ[cx + 1, cy + 1] = True
-        filled = ndimage.binary_fill_holes(occ)[1:-1, 1:-1]
-        return filled, x_edges, y_edges, cx, cy
+        key = (int(i), cells)
+        if key not in self._rasters:
+            x = self.relative_phase_deg[i]
+            y = self.mag_db[i] - self.mag_db[i, self.nominal]
+            cx, x_edges = _bins(x, cells)
+            cy, y_edges = _bins(y, cells)
+            occ = np.zeros((cells + 2, cells + 2), dtype=bool)
+            occ[cx + 1, cy + 1] = True
+            filled = ndimage.binary_fill_holes(occ)[1:-1, 1:-1]
+            out = (filled, x_edges, y_edges, cx, cy)
+            for a in out:
+                a.flags.writeable = False
+            self._rasters[key] = out
+        return self._rasters[key]
 
     def boundary_indices(self, cells: int | None = None) -> list:
         """Per frequency, the columns on the template's outline (see :meth:`boundary`)."""

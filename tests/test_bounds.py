@@ -219,3 +219,88 @@ def test_clearance_says_how_far_to_move():
     out = b.satisfied(L0 * 10 ** ((a + 0.01) / 20)) | b.satisfied(L0 * 10 ** (-(a + 0.01) / 20))
     still = ~b.satisfied(L0 * 10 ** ((a - 0.01) / 20)) & ~b.satisfied(L0 * 10 ** (-(a - 0.01) / 20))
     assert len(i) > 100 and out[i, k].all() and still[i, k].all()
+
+
+def test_union_of_intervals_against_merging_one_row_at_a_time():
+    rng = np.random.default_rng(30)
+    for _ in range(300):
+        rows, m = rng.integers(1, 12), rng.integers(1, 15)
+        lo = np.round(rng.normal(0, 3, (rows, m)))
+        hi = lo + np.round(rng.uniform(0, 4, (rows, m)))        # touching and zero-width intervals too
+        lo[rng.random((rows, m)) < 0.1] = -np.inf
+        hi[rng.random((rows, m)) < 0.1] = np.inf
+        absent = rng.random((rows, m)) < rng.random()
+        lo[absent] = hi[absent] = np.nan
+        starts, ends = bounds._union(lo, hi)
+        for r in range(rows):
+            merged = []
+            for a, b in sorted((a, b) for a, b in zip(lo[r], hi[r]) if not np.isnan(a)):
+                if merged and a <= merged[-1][1]:
+                    merged[-1][1] = max(merged[-1][1], b)
+                else:
+                    merged.append([a, b])
+            k = len(merged)
+            assert starts.shape[1] >= max(k, 1)
+            np.testing.assert_array_equal(starts[r, :k], [a for a, _ in merged])
+            np.testing.assert_array_equal(ends[r, :k], [b for _, b in merged])
+            assert np.isnan(starts[r, k:]).all() and np.isnan(ends[r, k:]).all()
+
+
+def full_scan_owners(ratio, phases, scan_db):
+    """Tracking owners by the plain scan: argmin and argmax of u(u + 2c) at every scanned gain."""
+    rho, c = np.abs(ratio), np.cos(np.radians(phases)[:, None] + np.angle(ratio)[None, :])
+    rel = 20 * np.log10(rho)
+    inner = scan_db[(scan_db >= -40 - rel.max()) & (scan_db <= 40 - rel.min())]
+    big, small = [set() for _ in phases], [set() for _ in phases]
+    for m in np.unique(np.concatenate([[scan_db[0], scan_db[-1]], inner])):
+        u = 1.0 / (10 ** (m / 20.0) * rho)
+        f = u * (u + 2.0 * c)
+        for k, (a, b) in enumerate(zip(f.argmin(axis=1), f.argmax(axis=1))):
+            for j in (k - 1, k, (k + 1) % len(phases)):
+                big[j].add(a)
+                small[j].add(b)
+    return big, small
+
+
+@pytest.mark.parametrize("step", [1.0, 0.5, 5.0])
+def test_owners_skipping_gains_find_every_owner_of_the_full_scan(step):
+    rng = np.random.default_rng(31)
+    scan = np.arange(-80.0, 120.0 + step, step)
+    phases = np.linspace(-360, 0, 121)
+    base = np.exp(rng.normal(0, 0.5, 40) + 1j * rng.normal(0, 0.5, 40))
+    ratios = [horowitz_template(16).points[i] / horowitz_template(16).nominal_values[i] for i in (2, 4)]
+    ratios += [np.exp(rng.normal(0, 1, 150) + 1j * rng.normal(0, 1, 150)),
+               np.concatenate([base, base * (1 + 1e-15 * rng.normal(size=40)), np.conj(base)])]  # near-ties
+    for ratio in ratios:
+        ratio = np.unique(ratio)
+        big, small = bounds._owners(ratio, phases, scan)
+        want_big, want_small = full_scan_owners(ratio, phases, scan)
+        for k in range(phases.size):
+            assert set(big[k]) == want_big[k] and set(small[k]) == want_small[k]
+
+
+def test_near_critical_phase_finds_the_entries_within_the_window():
+    rng = np.random.default_rng(32)
+    phi = np.radians(np.linspace(-720, 360, 271))
+    for spread, hw in [(0.3, 0.9), (4.0, 0.2), (12.0, 1.5), (1.0, 3.0)]:
+        theta = rng.normal(0, spread, 300)
+        r, j = bounds._near_critical_phase(phi, theta, hw)
+        got = np.zeros((phi.size, theta.size), dtype=bool)
+        got[r, j] = True
+        assert r.size == got.sum()                                  # no entry twice
+        d = np.abs(np.mod(phi[:, None] + theta[None, :], 2 * np.pi) - np.pi)   # from −180°
+        assert got[d < hw - 1e-12].all() and not got[d > hw + 1e-12].any()
+
+
+@pytest.mark.parametrize("spec, W", [(bounds.margin, 1.2), (bounds.margin, 1.02), (bounds.sensitivity, 1.5)])
+def test_point_bounds_from_the_entries_near_the_critical_phase_are_those_of_all_entries(spec, W, monkeypatch):
+    tpl = horowitz_template(16)
+    wide = UncertainPlant(lambda s, c: 1 / ((s / c) ** 2 + 0.1 * s / c + 1) ** 2, nominal=dict(c=2),
+                          c=(0.5, 2)).template([0.8, 1.5, 2.5], "grid", n=300)   # phases over 360°
+    for t in (tpl, wide):
+        fast = spec(t, W)
+        monkeypatch.setattr(bounds, "_forbidden_half_width", lambda a, b, c: np.pi)
+        every = spec(t, W)
+        monkeypatch.undo()
+        for x, y in zip(fast.lo + fast.hi, every.lo + every.hi):
+            np.testing.assert_array_equal(x, y)

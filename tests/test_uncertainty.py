@@ -123,6 +123,16 @@ def test_convex_hull_contains_every_point_and_boundary_keeps_the_outline():
         np.testing.assert_allclose(a.min(axis=1), b.min(axis=1))
 
 
+def test_raster_is_computed_once_and_read_only():
+    tpl = horowitz().template([1.0, 5.0], "random", n=3000)
+    first = tpl.raster(1)
+    assert tpl.raster(1) is first and tpl.raster(1, 20) is not first
+    assert not any(a.flags.writeable for a in first)
+    fresh = Template(tpl.w, tpl.points, tpl.nominal, None, tpl.nominal_phase_deg, tpl.relative_phase_deg)
+    for a, b in zip(first, fresh.raster(1)):
+        np.testing.assert_array_equal(a, b)
+
+
 def test_disk_uncertainty():
     s = control.tf("s")
     P0 = 1 / (s + 1)
