@@ -5,7 +5,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.qftedu-installed
 ROOT_FLAG := $(if $(filter 0,$(shell id -u)),--allow-root,)
 
-.PHONY: lab test bench html install clean
+.PHONY: lab demo test bench html install clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -22,7 +22,14 @@ install: $(STAMP)
 lab: install
 	$(BIN)/jupyter lab $(ROOT_FLAG) index.ipynb
 
-## make test: set up (first time), then the unit tests and every notebook, executed from a fresh kernel
+## make demo: the lecture demos (demos/) as Voila dashboards on this machine only
+DEMO_PORT ?= 8866
+demo: install
+	@echo "Lecture demos: http://127.0.0.1:$(DEMO_PORT)/  (Ctrl-C stops the server)"
+	@$(BIN)/voila demos --no-browser --port=$(DEMO_PORT) --Voila.ip=127.0.0.1
+
+## make test: set up (first time), then the unit tests, every notebook executed from a fresh kernel,
+## and the browser tests (tests/browser: skipped without /usr/bin/chromium unless QFTEDU_REQUIRE_BROWSER=1)
 test: install
 	@MPLBACKEND=Agg $(BIN)/python -m pytest --nbval-lax --nbval-current-env tests chapters exercises; \
 	rc=$$?; if [ $$rc -eq 5 ]; then echo "pytest collected no tests: a failure" >&2; exit 1; fi; exit $$rc

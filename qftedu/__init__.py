@@ -32,16 +32,42 @@ STYLE = {
 }
 
 
-def setup(interactive: bool = True) -> bool:
+#: On top of :data:`STYLE` for lecture demos (``setup(lecture=True)``): figures and text large
+#: enough to read from the back of a room on a 1920-pixel projector.
+LECTURE_STYLE = {
+    "figure.dpi": 125,
+    "font.size": 13,
+    "legend.fontsize": 12,
+    "axes.titlesize": 15,
+    "lines.linewidth": 2.5,
+}
+
+#: Widget text (labels, readouts, HTML) enlarged to match :data:`LECTURE_STYLE`.
+LECTURE_CSS = """<style>
+:root { --jp-widgets-font-size: 18px; --jp-widgets-inline-height: 36px;
+        --jp-widgets-inline-label-width: 120px; --jp-widgets-slider-handle-size: 20px; }
+.widget-html-content, .widget-label, .widget-readout { font-size: 20px !important; line-height: 1.4; }
+.jupyter-button, .widget-button { width: auto !important; min-width: 70px; padding: 0 12px; }
+.jp-RenderedHTMLCommon p { font-size: 22px; line-height: 1.5; }
+.jp-RenderedHTMLCommon h1 { font-size: 34px; }
+.qftedu-title { display: none; }   /* the demo's own heading is the title */
+</style>"""
+
+
+def setup(interactive: bool = True, lecture: bool = False) -> bool:
     """Prepare a notebook: the ipympl backend (``%matplotlib widget``) and the course's style.
 
     Call it in each chapter's first code cell. Outside IPython (plain scripts, pytest) only the
     style is applied. The environment variable ``QFTEDU_BACKEND`` overrides the backend (for
-    example ``inline`` to render a static page with embedded figures). Returns :data:`FAST`.
+    example ``inline`` to render a static page with embedded figures). ``lecture=True`` (the
+    demos in ``demos/``) adds :data:`LECTURE_STYLE` and displays :data:`LECTURE_CSS`, for a
+    projector. Returns :data:`FAST`.
     """
     import matplotlib as mpl
 
     mpl.rcParams.update(STYLE)
+    if lecture:
+        mpl.rcParams.update(LECTURE_STYLE)
     try:
         from IPython import get_ipython
     except ImportError:  # pragma: no cover - IPython is a dependency
@@ -49,4 +75,8 @@ def setup(interactive: bool = True) -> bool:
     ip = get_ipython()
     if interactive and ip is not None and getattr(ip, "kernel", None) is not None:
         ip.run_line_magic("matplotlib", os.environ.get("QFTEDU_BACKEND", "widget"))
+        if lecture:
+            from IPython.display import HTML, display
+
+            display(HTML(LECTURE_CSS))
     return FAST

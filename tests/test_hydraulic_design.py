@@ -107,3 +107,14 @@ def test_large_steps_leave_the_linear_range():
 def test_improper_controller_is_refused():
     with pytest.raises(ValueError, match="improper"):
         ha.simulate_closed_loop_nonlinear(lambda x: 1.0, np.linspace(0, 0.1, 11), 1e-3 * (1 + s / 100) ** 2)
+
+
+def test_controller_elements_are_the_controller():
+    """The loop-shaping elements of the actuator demo multiply out to the chapter's controller."""
+    from qftedu import shaping
+
+    w = np.geomspace(1e-3, 1e5, 400)
+    K = ha.controller(1j * w)
+    assert np.max(np.abs(shaping.response(ha.controller_elements, w) / K - 1)) < 1e-12
+    kinds = [e.kind for e in ha.controller_elements]
+    assert kinds == ["gain", "integrator", "real_zero", "real_zero", "real_pole", "real_pole"]

@@ -64,8 +64,9 @@ def test_add_remove_undo_and_export():
     ls.kind.value = "lead"
     ls.add.click()
     assert [e.kind for e in ls.elements] == ["gain", "integrator", "lead"]
-    ls.sliders[0][1].value = 60.0               # the lead's phase (a linear slider)
-    assert ls.elements[2].params["phase_deg"] == pytest.approx(60.0)
+    ls.sliders[0][1].value = 0.5                # the lead's phase: half way along its slider, 1°…85°
+    assert ls.elements[2].params["phase_deg"] == pytest.approx(43.0)
+    assert ls.texts[0].value == pytest.approx(43.0)
     ls.sliders[1][0].value = 3.0                # its frequency (a log slider)
     assert ls.elements[2].params["w_max"] == pytest.approx(3.0, rel=1e-6)
     ls.undo.click()                             # one undo per edited element
@@ -85,15 +86,36 @@ def test_unstable_loop_is_reported():
     assert Z > 0 and "unstable" in ls.readout.value
 
 
-def test_typed_value_is_kept_exactly_when_the_slider_echoes_its_snapped_value():
+def test_typed_value_is_kept_exactly_when_the_slider_echoes_it():
     ls = LoopShaper()
     ls.texts[0].value = 30.0
     assert ls.elements[0].params["k"] == 30.0
     log_slider = ls.sliders[0][0]
-    log_slider.value = 29.8538  # what the browser's slider sends back after snapping 30 to its grid
+    log_slider.value = 10 ** np.log10(30.0) * (1 + 2e-16)  # the browser's echo: 10^(log10 30), rounded
     assert ls.elements[0].params["k"] == 30.0
     log_slider.value = 45.0     # a real move
-    assert ls.elements[0].params["k"] == pytest.approx(45.0, rel=0.02)
+    assert ls.elements[0].params["k"] == 45.0
+
+
+def test_late_echoes_do_not_reach_the_next_element():
+    """The browser's echo of a value may arrive after the selection moved on (the browser tests
+    caught this): neither the hidden slider's echo nor a visible slider's echo of the previous
+    element's value may change the element now selected."""
+    ls = LoopShaper()
+    ls.texts[0].value = 300.0                 # gain k = 300 (log slider of slot 0)
+    ls.kind.value = "lead"
+    ls.add.click()                            # now editing the lead: slot 0 is phase_deg (linear)
+    lead = ls.elements[1]
+    ls.sliders[0][0].value = 300.0000000000001    # the hidden log slider's late echo
+    assert ls.elements[1] == lead and ls.elements[0].params["k"] == 300.0
+    assert "one network" not in ls.readout.value  # not read as a 300° lead
+    ls.kind.value = "real pole"
+    ls.add.click()                            # slot 0: the pole's w (log slider again)
+    pole = ls.elements[2]
+    ls.sliders[0][0].value = 300.0000000000001    # the same late echo, now on a visible slider
+    assert ls.elements[2] == pole
+    ls.sliders[0][1].value = 0.5238095238     # the linear slider's echo of the lead's 45° (hidden now)
+    assert ls.elements[2] == pole
 
 
 def test_margin_checked_between_design_frequencies():

@@ -55,3 +55,28 @@ def test_stability_explorer_preset_switch_sets_default_gain():
     assert stability.is_stable(w.loop) and "stable" in w.readout.value
     w.gain.value = 200.0
     assert "unstable" in w.readout.value and w.Z_roots == 2
+
+
+def test_nichols_explorer_without_a_resonance():
+    """At a low gain the closed loop of k·5/(s(s+1)(s+5)) has no resonance: its largest gain is 1,
+    at ω = 0, where the loop is off the chart, so no peak dot is drawn."""
+    ex = NicholsExplorer(gain=0.1)
+    w = np.geomspace(1e-4, 1e2, 200_001)
+    L = 0.1 * 5 / (1j * w * (1j * w + 1) * (1j * w + 5))
+    assert np.max(np.abs(L / (1 + L))) <= 1 + 1e-9
+    assert ex.Mp == pytest.approx(1.0) and ex.wp == 0
+    assert "no resonance" in ex.readout.value
+    assert all(np.all(np.isnan(line.get_xdata())) for line in ex.peak_dot.lines)
+
+
+def test_lecture_setup_enlarges_figures_and_text():
+    import matplotlib as mpl
+
+    import qftedu
+
+    with mpl.rc_context():
+        qftedu.setup(lecture=True)
+        for key, value in qftedu.LECTURE_STYLE.items():
+            assert mpl.rcParams[key] == value
+        assert mpl.rcParams["font.size"] > qftedu.STYLE["font.size"]
+    assert "qftedu-title" in qftedu.LECTURE_CSS    # the demo's heading replaces the widget's title

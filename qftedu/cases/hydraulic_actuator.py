@@ -276,6 +276,23 @@ problem = Problem(plant, frequencies, margin=margin, tracking=(tracking_upper, t
 #: then its integral gain raised 15 % and the rest 3 % to widen the prefilter's band at 0.1–0.2 rad/s,
 #: where the optimum touched the tracking bound. Rounded.
 controller = (3.412e-3 + 3.316e-3 * _s + 2.81e-9 * _s ** 2) / (_s * (1 + _s / 300.0) ** 2)
+
+
+def _controller_elements():
+    """:data:`controller` as loop-shaping elements (for :class:`~qftedu.widgets.LoopShaper`): its
+    gain at DC times s, the integrator, the PDD2 numerator's two real zeros, the double roll-off."""
+    from .. import shaping
+
+    num, den = controller.num[0][0], controller.den[0][0]
+    zeros = np.sort(-np.roots(num).real)
+    return ([shaping.gain(num[-1] / den[-2]), shaping.integrator()] + [shaping.real_zero(z) for z in zeros]
+            + [shaping.real_pole(300.0), shaping.real_pole(300.0)])
+
+
+#: :data:`controller` as a list of loop-shaping elements (gain 3.412e-3, 1/s, zeros at 1.029 and
+#: 1.18e6 rad/s, poles at 300 rad/s twice): the actuator's lecture demo starts the loop shaper here.
+controller_elements = _controller_elements()
+
 #: The prefilter (chapter 10): ``prefilter.fit`` of order 2 into the band of the vertices and 2000 random
 #: plants at the tracking frequencies (ω_n = 3.70 rad/s, ζ = 1.62: two real poles), rounded.
 prefilter = 1 / (0.07305 * _s ** 2 + 0.8749 * _s + 1)

@@ -4,13 +4,16 @@ A widget holds its state as attributes, builds its figure once and changes it in
 through ``set_data``/``set_offsets`` and ``canvas.draw_idle()``. With the ipympl backend the
 figure's canvas is itself a widget and is placed in :attr:`Widget.ui`; with any other backend
 (plain pytest) the figure still exists and is updated, it is just not shown.
+
+Sliders whose value a widget sets itself (defaults, presets, fits) are continuous (``step=None``):
+a browser snaps a slider's value to min + k·step when it shows it and sends the snapped value
+back, so a value off that grid would change just by being displayed (the browser tests caught
+this). Their readouts show the value rounded by ``readout_format``.
 """
 from __future__ import annotations
 
 import ipywidgets as widgets
 import matplotlib.pyplot as plt
-
-
 class Widget:
     """Base class: subclasses build ``self.controls`` and the axes, then call ``self._finish()``."""
 
@@ -34,8 +37,8 @@ class Widget:
         """Lay out ``controls`` (a list of widgets), the readout and the figure; every control in
         ``watch`` (default: all of them) calls :meth:`update` when its value changes."""
         self.controls = controls
-        self.readout = widgets.HTML()
-        parts = [widgets.HTML(f"<b>{self.title}</b>")] if self.title else []
+        self.readout = widgets.HTML().add_class("qftedu-readout")
+        parts = [widgets.HTML(f"<b>{self.title}</b>").add_class("qftedu-title")] if self.title else []
         parts += [widgets.HBox(controls, layout=widgets.Layout(flex_flow="row wrap")), self.readout]
         if isinstance(self.fig.canvas, widgets.DOMWidget):
             parts.append(self.fig.canvas)

@@ -2,6 +2,8 @@
 every design frequency and the U-contour, with live readouts (thesis §4.6, §6.10.1)."""
 from __future__ import annotations
 
+from collections import deque
+
 import ipywidgets as widgets
 import numpy as np
 
@@ -22,6 +24,18 @@ ELEMENT_KINDS = {
     "complex zero": (shaping.complex_zero, [("wn", "log", 1e-2, 1e5, 1.0), ("zeta", "lin", 0.02, 2.0, 0.7)]),
     "notch": (shaping.notch, [("w", "log", 1e-2, 1e5, 10.0), ("depth_db", "lin", 1.0, 40.0, 10.0)]),
 }
+#: The log sliders' range (exponents of 10), the same for every parameter.
+LOG_RANGE = (-3.0, 7.0)
+
+
+def _to_slider(scale, lo, hi, value):
+    """A parameter's slider position: the value itself on the log slider (clipped to its range),
+    the fraction of [lo, hi] on the linear one."""
+    if scale == "log":
+        return float(np.clip(value, 10 ** LOG_RANGE[0], 10 ** LOG_RANGE[1]))
+    return float(np.clip((value - lo) / (hi - lo), 0.0, 1.0))
+
+
 _KIND_OF = {"gain": "gain", "integrator": "integrator", "real_pole": "real pole", "real_zero": "real zero",
             "lead": "lead", "lag": "lag", "complex_pole": "complex pole", "complex_zero": "complex zero",
             "notch": "notch"}
@@ -91,13 +105,16 @@ class LoopShaper(Widget):
         self.undo = widgets.Button(description="undo", layout=widgets.Layout(width="60px"))
         self.export = widgets.Button(description="export K", layout=widgets.Layout(width="80px"))
         self.selected = widgets.Dropdown(description="edit", layout=widgets.Layout(width="300px"))
-        self.sliders, self.texts = [], []
+        self.sliders, self.texts, self._sent = [], [], {}
         for _ in range(2):
-            log = widgets.FloatLogSlider(base=10, min=-2, max=5, step=0.005, readout=False,
+            # fixed ranges (a range changed with the value races it in the browser); the linear
+            # slider is the fraction of the parameter's range; the number box shows the value
+            log = widgets.FloatLogSlider(base=10, min=LOG_RANGE[0], max=LOG_RANGE[1], step=None, readout=False,
                                          layout=widgets.Layout(width="230px"))
-            lin = widgets.FloatSlider(min=0, max=1, step=0.01, readout=False, layout=widgets.Layout(width="230px"))
+            lin = widgets.FloatSlider(min=0, max=1, step=None, readout=False, layout=widgets.Layout(width="230px"))
             text = widgets.FloatText(layout=widgets.Layout(width="90px"))
             self.sliders.append((log, lin))
+            self._sent.update({id(log): deque(maxlen=8), id(lin): deque(maxlen=8)})
             self.texts.append(text)
         self.add.on_click(lambda b: self._add())
         self.remove.on_click(lambda b: self._remove())
@@ -187,17 +204,18 @@ class LoopShaper(Widget):
                 name, scale, lo, hi, _ = spec[k]
                 value = e.params[name]
                 show, hide = (log, lin) if scale == "log" else (lin, log)
-                if scale == "log":
-                    log.min, log.max = np.log10(lo), np.log10(hi)
-                else:
-                    lin.min, lin.max, lin.step = lo, hi, (hi - lo) / 400
-                show.value = float(np.clip(value, lo, hi))
+                self._drive(show, _to_slider(scale, lo, hi, value))
                 show.description = name
                 show.layout.display, hide.layout.display, text.layout.display = "", "none", ""
                 text.value = float(value)
             else:
                 log.layout.display = lin.layout.display = text.layout.display = "none"
         self._quiet = False
+
+    def _drive(self, slider, value):
+        """Set a slider from the kernel, remembering the value so that its echo is ignored."""
+        self._sent[id(slider)].append(value)
+        slider.value = value
 
     def _param_changed(self, k, value, slider=None):
         if self._quiet:
@@ -207,13 +225,15 @@ class LoopShaper(Widget):
             return
         name = spec[k][0]
         if slider is not None:
-            # a slider snaps a typed value to its grid and echoes it back: ignore that echo
-            current = e.params[name]
-            log, lin = self.sliders[k]
-            if slider == "log" and current > 0 and abs(np.log10(value) - np.log10(current)) <= log.step:
+            # a browser echoes back a value the kernel gave a slider (to rounding), possibly after
+            # the selection has moved on: ignore those echoes, and any event of the hidden slider
+            if (slider == "log") != (spec[k][1] == "log"):
                 return
-            if slider == "lin" and abs(value - current) <= lin.step:
+            s = self.sliders[k][0 if slider == "log" else 1]
+            if any(abs(value - v) <= 1e-9 * abs(v) + 1e-12 for v in self._sent[id(s)]):
                 return
+            _, scale, lo, hi, _ = spec[k]
+            value = value if scale == "log" else lo + value * (hi - lo)
         params = {n: e.params[n] for n, *_ in spec}
         params[name] = float(value)
         try:
@@ -228,7 +248,8 @@ class LoopShaper(Widget):
         self.elements[i] = new
         self._quiet = True
         scale = spec[k][1]
-        (self.sliders[k][0] if scale == "log" else self.sliders[k][1]).value = float(value)
+        lo, hi = spec[k][2:4]
+        self._drive(self.sliders[k][0] if scale == "log" else self.sliders[k][1], _to_slider(scale, lo, hi, value))
         self.texts[k].value = float(value)
         opts = list(self.selected.options)
         opts[i] = (f"{i + 1}: {new}", i)

@@ -34,7 +34,7 @@ class NicholsExplorer(Widget):
         self.M_db = widgets.FloatSlider(value=M_db, min=-12, max=12, step=0.01, description="M (dB)",
                                         continuous_update=True, readout_format=".2f")
         self.N_deg = widgets.FloatSlider(value=N_deg, min=-175, max=-5, step=1, description="N (deg)")
-        self.gain = widgets.FloatLogSlider(value=gain, base=10, min=-1, max=1, step=0.01,
+        self.gain = widgets.FloatLogSlider(value=gain, base=10, min=-1, max=1, step=None,
                                            description="gain k", readout_format=".3g")
 
         axes = self._figure((9.6, 4.4), [["nyquist", "nichols", "nichols"]])
@@ -91,9 +91,13 @@ class NicholsExplorer(Widget):
             loop_text = f"k = {k:.3g}: the closed loop is <b>unstable</b>, so there is no peak to read"
         else:
             self.peak_contour.set_data(*nichols.m_contour(self.Mp))
-            self.peak_dot.set_data(*nichols.nichols_coordinates(self.loop, [self.wp]))
-            loop_text = (f"k = {k:.3g}: Mp = {self.Mp:.3f} ({20 * np.log10(self.Mp):.2f} dB) at "
-                         f"ω<sub>p</sub> = {self.wp:.3f} rad/s; bandwidth {self.bw:.3f} rad/s")
+            at_end = self.wp == 0 or np.isinf(self.wp)   # the loop's point there is off the chart
+            self.peak_dot.set_data(*([np.nan], [np.nan]) if at_end
+                                   else nichols.nichols_coordinates(self.loop, [self.wp]))
+            where = (", no resonance (the largest gain is at ω = 0)" if self.wp == 0 else " approached as ω → ∞"
+                     if at_end else f" at ω<sub>p</sub> = {self.wp:.3f} rad/s")
+            loop_text = (f"k = {k:.3g}: Mp = {self.Mp:.3f} ({20 * np.log10(self.Mp):.2f} dB){where}; "
+                         f"bandwidth {self.bw:.3f} rad/s")
         self.readout.value = (f"{m_text}<br>N = {self.N_deg.value:.0f}°: centre (−0.5, {cn.imag:.3f}), "
                               f"radius {rn:.3f}<br>{loop_text}")
         self._redraw()

@@ -126,11 +126,11 @@ class PIDExplorer(Widget):
         ki = ki0 if ki is None else float(ki)
         lay = widgets.Layout(width="300px")
         self.kd = widgets.FloatLogSlider(value=kd, base=10, min=np.log10(kd0 / 4), max=np.log10(kd0 * 4),
-                                         step=0.001, description="k_d", readout_format=".4g", layout=lay)
+                                         step=None, description="k_d", readout_format=".4g", layout=lay)
         self.kp = widgets.FloatLogSlider(value=kp, base=10, min=np.log10(kp_range[0]), max=np.log10(kp_range[1]),
-                                         step=0.002, description="k_p", readout_format=".4g", layout=lay)
+                                         step=None, description="k_p", readout_format=".4g", layout=lay)
         self.ki = widgets.FloatLogSlider(value=ki, base=10, min=np.log10(ki_range[0]), max=np.log10(ki_range[1]),
-                                         step=0.002, description="k_i", readout_format=".4g", layout=lay)
+                                         step=None, description="k_i", readout_format=".4g", layout=lay)
         groups = [("all", "all")] + [(f"{wd[j]:g} rad/s", int(j)) for j in range(wd.size)]
         if (~self.design).any():
             groups.append((f"margin at {int((~self.design).sum())} more ω", "margin"))

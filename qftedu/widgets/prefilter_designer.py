@@ -63,9 +63,9 @@ class PrefilterDesigner(Widget):
 
         self.order = widgets.ToggleButtons(options=[1, 2], value=int(order), description="order",
                                            style={"button_width": "40px"})
-        self.wn = widgets.FloatLogSlider(value=wn, base=10, min=-0.5, max=1.5, step=0.005,
+        self.wn = widgets.FloatLogSlider(value=wn, base=10, min=-0.5, max=1.5, step=None,
                                          description="ω_n (rad/s)", readout_format=".3g")
-        self.zeta = widgets.FloatSlider(value=zeta, min=0.2, max=3.0, step=0.005, description="ζ",
+        self.zeta = widgets.FloatSlider(value=zeta, min=0.2, max=3.0, step=None, description="ζ",
                                         readout_format=".3f")
         self.fit_button = widgets.Button(description="fit into the band", button_style="info")
         self.fit_button.on_click(lambda _: self.fit())

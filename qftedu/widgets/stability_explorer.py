@@ -45,7 +45,7 @@ class StabilityExplorer(Widget):
         self.preset = widgets.Dropdown(options=names, value=preset or names[0], description="loop",
                                        layout=widgets.Layout(width="360px"))
         self.gain = widgets.FloatLogSlider(value=PRESETS[self.preset.value][1], base=10, min=-2, max=4,
-                                           step=0.01, description="gain k", readout_format=".4g")
+                                           step=None, description="gain k", readout_format=".4g")
         axes = self._figure((9.6, 7.6), [["nyquist", "poles"], ["nichols", "nichols"]])
         ax_nq, ax_n, ax_s = axes["nyquist"], axes["nichols"], axes["poles"]
         plotting.nyquist_plane(ax_nq, lim=2.5)

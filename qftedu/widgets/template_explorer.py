@@ -76,7 +76,7 @@ class TemplateExplorer(Widget):
                 value=(lo, hi), min=smin, max=smax, step=step, description=name,
                 readout_format=".3g", continuous_update=True)
         self.frequency = widgets.FloatLogSlider(
-            value=frequency, base=10, min=np.floor(lo_w) - 0.5, max=np.ceil(hi_w) + 0.5, step=0.01,
+            value=frequency, base=10, min=np.floor(lo_w) - 0.5, max=np.ceil(hi_w) + 0.5, step=None,
             description="ω (rad/s)", readout_format=".3g")
         self.points = widgets.IntSlider(value=points, min=2, max=40, description="points/param")
 

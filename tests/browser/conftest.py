@@ -1,0 +1,96 @@
+"""Fixtures of the real-browser tests: Debian's Chromium driven by Playwright, the lecture demos
+under Voila, and chapters in JupyterLab, each server on 127.0.0.1 and stopped after the session
+(also when a test fails or is interrupted).
+
+Without /usr/bin/chromium the tests are skipped, unless ``QFTEDU_REQUIRE_BROWSER=1`` (set by
+``.ci/run``, which installs Chromium), when they fail. Screenshots go to ``build/screenshots/``
+(or ``$QFTEDU_SCREENSHOTS``) for review.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from pathlib import Path
+
+import pytest
+
+from . import servers
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="session")
+def browser():
+    if not Path(servers.CHROMIUM).exists():
+        msg = f"{servers.CHROMIUM} is missing (apt-get install -y chromium)"
+        if os.environ.get("QFTEDU_REQUIRE_BROWSER", "") not in ("", "0"):
+            pytest.fail(msg + ", and QFTEDU_REQUIRE_BROWSER is set")
+        pytest.skip(msg)
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=servers.CHROMIUM, args=servers.CHROMIUM_FLAGS)
+        try:
+            yield b
+        finally:
+            b.close()
+
+
+@pytest.fixture
+def page(browser):
+    context = browser.new_context(viewport={"width": 1600, "height": 1200})
+    pg = context.new_page()
+    pg.set_default_timeout(30_000)
+    try:
+        yield pg
+    finally:
+        context.close()
+
+
+@pytest.fixture(scope="session")
+def shots() -> Path:
+    d = Path(os.environ.get("QFTEDU_SCREENSHOTS", ROOT / "build" / "screenshots"))
+    d.mkdir(parents=True, exist_ok=True)
+    return d
+
+
+@pytest.fixture(scope="session")
+def voila(tmp_path_factory):
+    """The base URL of Voila serving ``demos/`` (what ``make demo`` runs)."""
+    port = servers.free_port()
+    log = tmp_path_factory.mktemp("voila") / "voila.log"
+    proc = servers.start([str(servers.BIN / "voila"), str(ROOT / "demos"), "--no-browser", f"--port={port}",
+                          "--Voila.ip=127.0.0.1", "--show_tracebacks=True"],
+                         f"http://127.0.0.1:{port}/", log)
+    try:
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        servers.stop(proc)
+
+
+@pytest.fixture(scope="session")
+def lab(tmp_path_factory):
+    """The base URL of JupyterLab over a copy of the chapters (so nothing is saved into the
+    repository), with fresh settings: no news popup, every cell kept in the page."""
+    tmp = tmp_path_factory.mktemp("lab")
+    shutil.copytree(ROOT / "chapters", tmp / "chapters")
+    settings = tmp / "settings"
+    for name, value in {
+        "@jupyterlab/apputils-extension/notification": {"fetchNews": "false", "checkForUpdates": False},
+        "@jupyterlab/notebook-extension/tracker": {"windowingMode": "none"},
+    }.items():
+        f = settings / (name + ".jupyterlab-settings")
+        f.parent.mkdir(parents=True, exist_ok=True)
+        f.write_text(json.dumps(value))
+    port = servers.free_port()
+    cmd = [str(servers.BIN / "jupyter-lab"), "--no-browser", f"--port={port}", "--ServerApp.ip=127.0.0.1",
+           "--IdentityProvider.token=", "--ServerApp.password=", f"--ServerApp.root_dir={tmp}"]
+    if os.geteuid() == 0:
+        cmd.append("--allow-root")
+    env = {"JUPYTERLAB_SETTINGS_DIR": str(settings), "JUPYTERLAB_WORKSPACES_DIR": str(tmp / "workspaces")}
+    proc = servers.start(cmd, f"http://127.0.0.1:{port}/lab", tmp / "lab.log", env=env)
+    try:
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        servers.stop(proc)

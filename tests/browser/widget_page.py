@@ -1,0 +1,152 @@
+"""Drive a course widget in the browser with Playwright and compare it with the same widget in
+the test's own process.
+
+A widget's readout (``.qftedu-readout``, see :class:`qftedu.widgets._base.Widget`) is what its
+kernel computed; :func:`text` reduces the readout HTML of the test's own copy of the widget to the
+characters a browser shows, so the two can be compared exactly. :class:`Steps` applies the same
+user actions to both: in the page (typing a value into a slider's readout, choosing an option,
+pressing a button) and on the local widget (setting the control's value, clicking the button).
+"""
+from __future__ import annotations
+
+import html
+import io
+import re
+import time
+
+import numpy as np
+
+#: Text a page shows while a widget has not rendered, or failed to.
+BROKEN = ["Loading widget", "Error displaying widget", "Traceback", "Error rendering"]
+
+
+def text(readout_html: str) -> str:
+    """The visible characters of a readout's HTML, without whitespace (as :func:`page_text`)."""
+    s = re.sub(r"<(br|/td|/tr|/p|/div|/li)\b[^>]*>", " ", readout_html)
+    s = re.sub(r"<[^>]+>", "", s)
+    return re.sub(r"\s+", "", html.unescape(s))
+
+
+def page_text(locator) -> str:
+    return re.sub(r"\s+", "", locator.inner_text())
+
+
+def labelled(scope, kind: str, label: str):
+    """The control of ipywidgets class ``widget-<kind>`` (slider, dropdown, text, ...) whose
+    description is ``label``."""
+    page = getattr(scope, "page", scope)     # a filter's inner locator is relative: start it at the page
+    lab = page.locator("label.widget-label", has_text=re.compile(rf"^\s*{re.escape(label)}\s*$"))
+    return scope.locator(f".widget-{kind}").filter(has=lab).first
+
+
+def png(locator) -> np.ndarray:
+    """A screenshot of an element as an RGB(A) float array."""
+    import matplotlib.image
+
+    return matplotlib.image.imread(io.BytesIO(locator.screenshot()), format="png")
+
+
+def changed_fraction(a: np.ndarray, b: np.ndarray) -> float:
+    """Fraction of pixels that differ between two screenshots (1 if the sizes differ)."""
+    if a.shape != b.shape:
+        return 1.0
+    return float(np.mean(np.any(np.abs(a - b) > 1e-3, axis=-1)))
+
+
+def settled(figure, timeout: float) -> np.ndarray:
+    """Wait until the figure is drawn (over 2 % of its pixels not white) and two screenshots half
+    a second apart agree; returns the last."""
+    shots = [png(figure)]
+
+    def still():
+        time.sleep(0.5)
+        shots.append(png(figure))
+        drawn = np.mean(np.any(shots[-1][..., :3] < 0.95, axis=-1)) > 0.02
+        return drawn and changed_fraction(shots[-2], shots[-1]) == 0.0
+
+    wait_for(still, timeout, "the figure to be drawn and still")
+    return shots[-1]
+
+
+def wait_for(predicate, timeout: float, what: str):
+    """Poll ``predicate`` (returning a true value when done) until ``timeout`` seconds."""
+    t0 = time.monotonic()
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() - t0 > timeout:
+            raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
+        time.sleep(0.2)
+
+
+def wait_readout(readout, expected: str, timeout: float, what: str):
+    """Wait until the page's readout shows ``expected`` (as :func:`text` gives it)."""
+    try:
+        wait_for(lambda: page_text(readout) == expected, timeout, what)
+    except AssertionError as e:
+        raise AssertionError(f"{e}\n  expected {expected}\n  page     {page_text(readout)}") from None
+
+
+class Steps:
+    """The same user actions on a widget in the page (``scope``: a Playwright locator around it)
+    and on the local widget ``local`` (the same class, built by the same code)."""
+
+    def __init__(self, scope, local):
+        self.scope, self.local = scope, local
+
+    def type_slider(self, label: str, value, control):
+        """Type ``value`` into the readout of the slider labelled ``label`` and press Enter.
+
+        The page snaps a typed value to the slider's steps (for a log slider, steps of the
+        exponent): give values on that grid, or the page and ``control`` will differ."""
+        box = labelled(self.scope, "slider", label).locator(".widget-readout")
+        box.click()
+        box.press("Control+a")
+        box.type(str(value))
+        box.press("Enter")
+        control.value = value
+
+    def type_text(self, index: int, value, control):
+        """Type ``value`` into the ``index``-th number box (a FloatText) and press Enter."""
+        box = self.scope.locator(".widget-text input").nth(index)
+        box.fill(str(value))
+        box.press("Enter")
+        control.value = value
+
+    def choose(self, option: str, control, value=None):
+        """Choose ``option`` (its visible label) in the dropdown that offers it; ``value``: the
+        control's value for that option (default: the label itself). ipywidgets writes the
+        labels' spaces as no-break spaces."""
+        words = r"\s+".join(map(re.escape, option.split()))
+        opt = self.scope.locator(".widget-dropdown option", has_text=re.compile(rf"^\s*{words}\s*$")).first
+        opt.locator("xpath=..").select_option(label=opt.text_content())
+        control.value = option if value is None else value
+
+    def click(self, name: str, button):
+        """Press the button showing ``name``."""
+        self.scope.locator("button", has_text=re.compile(rf"^\s*{re.escape(name)}\s*$")).first.click()
+        button.click()
+
+
+def drive(page, scope, local, action, shot, timeout: float = 30.0):
+    """The common course of a browser test of one widget: the page's first readout must equal the
+    local widget's and show no broken widget; apply ``action`` (see :mod:`actions`) to both; the
+    page's readout must then show what the local widget computes and its figure must change; run
+    the action's own check. Screenshots ``<shot>-before.png`` and ``<shot>-after.png``."""
+    readout = scope.locator(".qftedu-readout").first
+    figure = scope.locator(".jupyter-matplotlib-figure").first
+    figure.wait_for()
+    wait_readout(readout, text(local.readout.value), timeout, "the first readout")
+    scope.scroll_into_view_if_needed()
+    before = settled(figure, timeout)
+    shown = page.inner_text("body")
+    assert not [b for b in BROKEN if b in shown], f"the page shows {[b for b in BROKEN if b in shown]}"
+    page.screenshot(path=f"{shot}-before.png", full_page=True)
+
+    check = action(Steps(scope, local), local)
+    wait_readout(readout, text(local.readout.value), timeout, "the readout to show what the kernel computes")
+    wait_for(lambda: changed_fraction(before, png(figure)) > 1e-3, timeout, "the figure to change")
+    settled(figure, timeout)
+    page.screenshot(path=f"{shot}-after.png", full_page=True)
+    check(page_text(readout))
