@@ -44,9 +44,10 @@ LECTURE_STYLE = {
 
 #: Widget text (labels, readouts, HTML) enlarged to match :data:`LECTURE_STYLE`.
 LECTURE_CSS = """<style>
-:root { --jp-widgets-font-size: 18px; --jp-widgets-inline-height: 36px;
-        --jp-widgets-inline-label-width: 120px; --jp-widgets-slider-handle-size: 20px; }
+:root { --jp-widgets-font-size: 18px; --jp-widgets-inline-height: 36px; --jp-widgets-inline-width: 520px;
+        --jp-widgets-inline-label-width: 150px; --jp-widgets-slider-handle-size: 20px; }
 .widget-html-content, .widget-label, .widget-readout { font-size: 20px !important; line-height: 1.4; }
+.widget-readout { min-width: 7em; overflow: visible; }
 .jupyter-button, .widget-button { width: auto !important; min-width: 70px; padding: 0 12px; }
 .jp-RenderedHTMLCommon p { font-size: 22px; line-height: 1.5; }
 .jp-RenderedHTMLCommon h1 { font-size: 34px; }

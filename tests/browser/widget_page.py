@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import html
 import io
+import math
 import re
 import time
 
@@ -107,9 +108,19 @@ class Steps:
         box.press("Enter")
         control.value = value
 
-    def type_text(self, index: int, value, control):
-        """Type ``value`` into the ``index``-th number box (a FloatText) and press Enter."""
+    def type_text(self, index: int, value, control, timeout: float = 30.0):
+        """Type ``value`` into the ``index``-th number box (a FloatText) and press Enter, once the box
+        shows the value the kernel gave it (an earlier action, such as choosing the element to edit,
+        may still be on its way; typed before it arrives, the value would be overwritten)."""
         box = self.scope.locator(".widget-text input").nth(index)
+
+        def synced():
+            try:
+                return math.isclose(float(box.input_value()), control.value, rel_tol=1e-9)
+            except ValueError:
+                return False
+
+        wait_for(synced, timeout, f"the number box to show {control.value}")
         box.fill(str(value))
         box.press("Enter")
         control.value = value
