@@ -545,7 +545,7 @@ def _owners(ratio, phases, scan_db):
     rel = 20 * np.log10(rho)
     inner = scan_db[(scan_db >= -40 - rel.max()) & (scan_db <= 40 - rel.min())]
     gains = np.unique(np.concatenate([[scan_db[0], scan_db[-1]], inner]))
-    scale = np.array([10 ** (m / 20.0) for m in gains])
+    scale = 10 ** (gains / 20.0)
     u = 1.0 / (scale[:, None] * rho[None, :])        # (gains, points)
     size = np.max(u * (u + 2.0), axis=1)            # the scale of u(u + 2c) at each gain
     span = np.floor((gains - gains[0]) / _SKIP_DB)

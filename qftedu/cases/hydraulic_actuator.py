@@ -242,8 +242,8 @@ def simulate_linear(u, t, F0=None, **params):
 
 # ---- the design (chapter 10) ----
 __all__ += ["frequencies", "margin", "margin_frequencies", "tracking_upper", "tracking_lower",
-            "tracking_max_frequency", "problem", "controller", "prefilter", "nominal_pid",
-            "simulate_closed_loop_nonlinear"]
+            "tracking_max_frequency", "problem", "controller", "controller_elements", "prefilter",
+            "nominal_pid", "simulate_closed_loop_nonlinear"]
 
 from ..problem import Problem  # noqa: E402
 

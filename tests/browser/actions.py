@@ -9,11 +9,8 @@ from __future__ import annotations
 
 import re
 
-import control
 import numpy as np
 import pytest
-
-s = control.tf("s")
 
 
 def number(pattern: str, page_txt: str) -> float:
