@@ -9,6 +9,7 @@ pressing a button) and on the local widget (setting the control's value, clickin
 """
 from __future__ import annotations
 
+import base64
 import html
 import io
 import math
@@ -40,32 +41,48 @@ def labelled(scope, kind: str, label: str):
     return scope.locator(f".widget-{kind}").filter(has=lab).first
 
 
-def png(locator) -> np.ndarray:
-    """A screenshot of an element as an RGB(A) float array."""
+def png(figure) -> np.ndarray:
+    """The image an ipympl figure shows (its canvas, as the kernel drew it) as an RGB float array
+    on white. Read from the canvas, not from a screenshot of the page: what lies over the figure
+    or beside it (a toolbar shown under the mouse, a notification) does not count."""
     import matplotlib.image
 
-    return matplotlib.image.imread(io.BytesIO(locator.screenshot()), format="png")
+    url = figure.locator(".jupyter-matplotlib-canvas-div canvas").first.evaluate("c => c.toDataURL('image/png')")
+    if url == "data:,":                             # a canvas of no size yet: nothing drawn
+        return np.ones((0, 0, 3))
+    rgba = matplotlib.image.imread(io.BytesIO(base64.b64decode(url.split(",", 1)[1])), format="png")
+    if rgba.shape[-1] == 3:
+        return rgba
+    alpha = rgba[..., 3:]
+    return rgba[..., :3] * alpha + (1 - alpha)     # an empty canvas is transparent: white
 
 
 def changed_fraction(a: np.ndarray, b: np.ndarray) -> float:
-    """Fraction of pixels that differ between two screenshots (1 if the sizes differ)."""
-    if a.shape != b.shape:
+    """Fraction of pixels that differ between two images (1 if the sizes differ or they are empty)."""
+    if a.shape != b.shape or a.size == 0:
         return 1.0
     return float(np.mean(np.any(np.abs(a - b) > 1e-3, axis=-1)))
 
 
 def settled(figure, timeout: float) -> np.ndarray:
-    """Wait until the figure is drawn (over 2 % of its pixels not white) and two screenshots half
+    """Wait until the figure is drawn (over 2 % of its pixels not white) and two images of it half
     a second apart agree; returns the last."""
     shots = [png(figure)]
+    seen = []
 
     def still():
         time.sleep(0.5)
         shots.append(png(figure))
-        drawn = np.mean(np.any(shots[-1][..., :3] < 0.95, axis=-1)) > 0.02
-        return drawn and changed_fraction(shots[-2], shots[-1]) == 0.0
+        drawn = float(np.mean(np.any(shots[-1] < 0.95, axis=-1))) if shots[-1].size else 0.0
+        change = changed_fraction(shots[-2], shots[-1])
+        seen.append(f"{shots[-1].shape[1]}x{shots[-1].shape[0]} drawn {drawn:.3f} changed {change:.4f}")
+        del shots[:-2]
+        return drawn > 0.02 and change == 0.0
 
-    wait_for(still, timeout, "the figure to be drawn and still")
+    try:
+        wait_for(still, timeout, "the figure to be drawn and still")
+    except AssertionError as e:
+        raise AssertionError(f"{e}; the last images: " + "; ".join(seen[-6:])) from None
     return shots[-1]
 
 
@@ -142,22 +159,30 @@ class Steps:
 
 def drive(page, scope, local, action, shot, timeout: float = 30.0):
     """The common course of a browser test of one widget: the page's first readout must equal the
-    local widget's and show no broken widget; apply ``action`` (see :mod:`actions`) to both; the
-    page's readout must then show what the local widget computes and its figure must change; run
-    the action's own check. Screenshots ``<shot>-before.png`` and ``<shot>-after.png``."""
-    readout = scope.locator(".qftedu-readout").first
-    figure = scope.locator(".jupyter-matplotlib-figure").first
-    figure.wait_for()
-    wait_readout(readout, text(local.readout.value), timeout, "the first readout")
-    scope.scroll_into_view_if_needed()
-    before = settled(figure, timeout)
-    shown = page.inner_text("body")
-    assert not [b for b in BROKEN if b in shown], f"the page shows {[b for b in BROKEN if b in shown]}"
-    page.screenshot(path=f"{shot}-before.png", full_page=True)
+    local widget's, the page must show no broken widget and its figure must be drawn whole (at the
+    figure's aspect ratio); apply ``action`` (see :mod:`actions`) to both; the page's readout must
+    then show what the local widget computes and its figure must change; run the action's own
+    check. Screenshots ``<shot>-before.png`` and ``<shot>-after.png``, and
+    ``<shot>-failed.png`` when a check fails."""
+    try:
+        readout = scope.locator(".qftedu-readout").first
+        figure = scope.locator(".jupyter-matplotlib-figure").first
+        figure.wait_for()
+        wait_readout(readout, text(local.readout.value), timeout, "the first readout")
+        scope.scroll_into_view_if_needed()
+        before = settled(figure, timeout)
+        (w, h), (w_in, h_in) = before.shape[1::-1], local.fig.get_size_inches()
+        assert w >= 400 and abs(h - w * h_in / w_in) <= 1, f"the figure shows {w}x{h} pixels, not {w_in}x{h_in} in"
+        shown = page.inner_text("body")
+        assert not [b for b in BROKEN if b in shown], f"the page shows {[b for b in BROKEN if b in shown]}"
+        page.screenshot(path=f"{shot}-before.png", full_page=True)
 
-    check = action(Steps(scope, local), local)
-    wait_readout(readout, text(local.readout.value), timeout, "the readout to show what the kernel computes")
-    wait_for(lambda: changed_fraction(before, png(figure)) > 1e-3, timeout, "the figure to change")
-    settled(figure, timeout)
-    page.screenshot(path=f"{shot}-after.png", full_page=True)
-    check(page_text(readout))
+        check = action(Steps(scope, local), local)
+        wait_readout(readout, text(local.readout.value), timeout, "the readout to show what the kernel computes")
+        wait_for(lambda: changed_fraction(before, png(figure)) > 1e-3, timeout, "the figure to change")
+        settled(figure, timeout)
+        page.screenshot(path=f"{shot}-after.png", full_page=True)
+        check(page_text(readout))
+    except Exception:
+        page.screenshot(path=f"{shot}-failed.png", full_page=True)
+        raise
