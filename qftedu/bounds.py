@@ -587,9 +587,34 @@ def _confirmed(bs: BoundSet, confirm: bool, **options) -> BoundSet:
     return out
 
 
-def _point_bound(kind, tpl, W, coeffs, closed_loop, phases, weight_name="W", max_points=None, confirm_gaps=False):
-    """Bounds of a per-point quadratic spec. coeffs(Wi, |p|) -> (a, b, c) arrays over points;
-    closed_loop(L, p, p0, L0) -> the closed-loop quantity compared with W. With ``max_points``, a
+#: The per-point quadratic specs: kind -> (coeffs, closed_loop). ``coeffs(W, |p|)`` gives (a, b, c)
+#: of a·x² + b·cos(φ)·x + c < 0, the spec failing for the loop L = x·e^(jφ) of a plant of gain |p|
+#: at the spec's linear W; ``closed_loop(L, p, p0, L0)`` is the closed-loop quantity compared with W.
+_POINT_SPECS = {
+    "margin": (lambda W, p: (W * W - 1.0, 2.0 * W * W, W * W),
+               lambda L, p, p0, L0: np.abs(L / (1 + L))),
+    "sensitivity": (lambda W, p: (np.ones_like(p), 2.0 * np.ones_like(p), np.full_like(p, 1.0 - 1.0 / (W * W))),
+                    lambda L, p, p0, L0: np.abs(1 / (1 + L))),
+    "input disturbance": (lambda W, p: (np.ones_like(p), 2.0 * np.ones_like(p), 1.0 - p * p / (W * W)),
+                          lambda L, p, p0, L0: np.abs(p / (1 + L))),
+    "control effort": (lambda W, p: (W * W - 1.0 / (p * p), 2.0 * W * W * np.ones_like(p), np.full_like(p, W * W)),
+                       lambda L, p, p0, L0: np.abs(L0 / p0 / (1 + L))),
+}
+
+
+def _point_intervals(kind, W, p, p0, phase_deg):
+    """The forbidden intervals of |L0| (dB) that plants of values ``p`` (complex, any shape) put at
+    the nominal loop's phase ``phase_deg`` (degrees) for the per-point spec ``kind`` at its linear
+    ``W``, with the nominal plant's value ``p0``: (lo1, hi1, lo2, hi2), NaN where absent."""
+    coeffs, _ = _POINT_SPECS[kind]
+    p = np.asarray(p, dtype=complex)
+    r = p / p0
+    a, b, c = coeffs(W, np.abs(p))
+    return _forbidden(a, b, c, np.cos(np.radians(phase_deg) + np.angle(r)), _db(np.abs(r)))
+
+
+def _point_bound(kind, tpl, W, phases, weight_name="W", max_points=None, confirm_gaps=False):
+    """Bounds of a per-point quadratic spec (:data:`_POINT_SPECS`). With ``max_points``, a
     larger template is reduced to its outline plus the critical fill: exact (up to the outline's
     raster) for a filled template and every spec here. The spec's forbidden set of K = L0/P0 is,
     in each case, the set of K within some distance of an image of the template region R (margin
@@ -597,6 +622,7 @@ def _point_bound(kind, tpl, W, coeffs, closed_loop, phases, weight_name="W", max
     1/W of {1/p}; control effort: −1/K within 1/W of R), and the set within d of a filled region
     is the region itself — L = −1 for some plant of R, the critical fill — together with the set
     within d of its boundary, which the outline's points give."""
+    coeffs, closed_loop = _POINT_SPECS[kind]
     tpl = _template(tpl)
     Wv = weight_on(W, tpl.w, weight_name)
     red = _reduced(tpl, max_points) if max_points else None
@@ -642,39 +668,27 @@ def margin(tpl, M, phases=None, max_points: int = 400, confirm_gaps: bool = Fals
     templates of the family, closing those that a sparse template only seemed to leave
     (:func:`qftedu.gaps.confirm_gaps`; the record is ``bs.gap_check``). Off by default: on templates
     of hundreds of plants it costs seconds."""
-    return _point_bound(
-        "margin", tpl, M,
-        lambda W, p: (W * W - 1.0, 2.0 * W * W, W * W),
-        lambda L, p, p0, L0: np.abs(L / (1 + L)), phases, "M", max_points, confirm_gaps)
+    return _point_bound("margin", tpl, M, phases, "M", max_points, confirm_gaps)
 
 
 def sensitivity(tpl, W, phases=None, max_points: int = 400, confirm_gaps: bool = False) -> BoundSet:
     """Output-disturbance rejection (sensitivity) |1/(1+L)| ≤ W for every plant (W linear; large
     templates reduced as in :func:`margin`)."""
-    return _point_bound(
-        "sensitivity", tpl, W,
-        lambda W, p: (np.ones_like(p), 2.0 * np.ones_like(p), np.full_like(p, 1.0 - 1.0 / (W * W))),
-        lambda L, p, p0, L0: np.abs(1 / (1 + L)), phases, "W", max_points, confirm_gaps)
+    return _point_bound("sensitivity", tpl, W, phases, "W", max_points, confirm_gaps)
 
 
 def input_disturbance(tpl, W, phases=None, max_points: int = 400, confirm_gaps: bool = False) -> BoundSet:
     """Input-disturbance rejection |P/(1+L)| ≤ W for every plant (W linear). Large templates are
     reduced as in :func:`margin`: with K = L0/P0 the spec fails iff |K + 1/p| < 1/W, −K within 1/W
     of the inverted template, whose outline is the inverted outline (see :func:`_point_bound`)."""
-    return _point_bound(
-        "input disturbance", tpl, W,
-        lambda W, p: (np.ones_like(p), 2.0 * np.ones_like(p), 1.0 - p * p / (W * W)),
-        lambda L, p, p0, L0: np.abs(p / (1 + L)), phases, "W", max_points, confirm_gaps)
+    return _point_bound("input disturbance", tpl, W, phases, "W", max_points, confirm_gaps)
 
 
 def control_effort(tpl, W, phases=None, max_points: int = 400, confirm_gaps: bool = False) -> BoundSet:
     """Control effort |K/(1+L)| ≤ W for every plant (K = L0/P0, W linear). Large templates are
     reduced as in :func:`margin`: the spec fails iff |1/K + p| < 1/W, −1/K within 1/W of the
     template (see :func:`_point_bound`)."""
-    return _point_bound(
-        "control effort", tpl, W,
-        lambda W, p: (W * W - 1.0 / (p * p), 2.0 * W * W * np.ones_like(p), np.full_like(p, W * W)),
-        lambda L, p, p0, L0: np.abs(L0 / p0 / (1 + L)), phases, "W", max_points, confirm_gaps)
+    return _point_bound("control effort", tpl, W, phases, "W", max_points, confirm_gaps)
 
 
 def _spread_db(L):

@@ -20,10 +20,16 @@ with gaps only, from denser samples of the family, level by level:
 
 Per-point specs (margin, sensitivity, disturbance, effort) are unions over the plants, so the new
 plants' bands are added to the old; the tracking spread couples pairs, so it is recomputed on the
-whole refined template, by the bound's own constructor in both cases. A gap is *confirmed* when
-both its edges move by less than ``rtol`` of its width at two complete levels running (each edge
-then gives up as much as it last moved, to be safe); a gap that closes was false; any other gap,
-still moving or not refined to its spacing within the budget after ``levels`` levels, is closed
+whole refined template, by the bound's own constructor in both cases. A gap that closes was false.
+
+Sampling alone never pins a gap's edges down: the plant that forbids the most sits between the
+samples. So for per-point specs over a parameter box, once a phase's gaps hold still (within
+``rtol`` of their width at two levels running, or after ``levels`` levels), they are *polished* by
+local search over the box (compass search from the best samples): how high the bands below each gap
+reach, how low those above start, and whether some plant forbids points inside it. The plants found
+join the bound, and the gaps are asked again; a gap is *confirmed* when a round moves neither edge
+by more than EDGE_TOL_DB. For tracking, a gap is confirmed when it held still at two complete levels
+running (each edge then gives up as much as it last moved, to be safe). Any other gap is closed
 (forbidden, conservative) and listed in the result's ``gap_check.unconfirmed`` (with a
 :class:`GapWarning` if asked). The bound constructors of :mod:`qftedu.bounds` call it on their
 result when given ``confirm_gaps=True`` (otherwise they list the gaps in ``unconfirmed_gaps``);
@@ -54,6 +60,16 @@ LEVELS = 4
 #: segment splits: at least as many, more if the spacing needs them, up to MAX_SPLITS); doubled at
 #: each further level.
 POINTS = 200
+
+
+#: Per-point specs: local searches started, per question about a gap, from the best plants sampled.
+STARTS = 4
+#: Per-point specs: points inside each gap asked, each polishing round, whether some plant forbids them.
+PROBES = 3
+#: Per-point specs: polishing rounds at most (each adds the plants found and asks again).
+ROUNDS = 4
+#: Per-point specs: a gap is confirmed when a polishing round moves neither edge by more than this (dB).
+EDGE_TOL_DB = 1e-6
 
 
 class GapWarning(UserWarning):
@@ -228,8 +244,9 @@ class _Segments:
 
     def refine(self, h: float, budget: int):
         """Split until no segment is longer than ``h`` or ``budget`` new plants were added (then
-        ``complete`` is False). Returns their values and continuous relative phases (degrees)."""
-        P_all, rel_all, used = [], [], 0
+        ``complete`` is False). Returns their values, continuous relative phases (degrees) and
+        normalised parameters (n, p)."""
+        P_all, rel_all, X_all, used = [], [], [], 0
         self.complete = True
         if len(self.A):  # as many splits as the spacing needs, within MAX_SPLITS
             d = np.hypot(*(self.zb - self.za).T)
@@ -259,10 +276,11 @@ class _Segments:
             self.B[long], self.zb[long] = mid, zm
             P_all.append(P)
             rel_all.append(zm[:, 0])
+            X_all.append(mid)
             used += P.size
         if not P_all:
-            return np.zeros(0, dtype=complex), np.zeros(0)
-        return np.concatenate(P_all), np.concatenate(rel_all)
+            return np.zeros(0, dtype=complex), np.zeros(0), np.zeros((0, self.A.shape[1]))
+        return np.concatenate(P_all), np.concatenate(rel_all), np.vstack(X_all)
 
 
 class _Samples:
@@ -282,8 +300,9 @@ class _Samples:
         self._tree = None
 
     def level(self, k, i, relevant=None):
-        """(P, rel): arrays (n,) of the plants new at level ``k``, at frequency index ``i``;
-        ``relevant``: which of the pairs to refine there (default all)."""
+        """(P, rel, X): the plants new at level ``k`` at frequency index ``i``, their values and
+        continuous phases relative to the nominal (degrees), arrays (n,), and their normalised
+        parameters (n, p); ``relevant``: which of the pairs to refine there (default all)."""
         plant, tpl = self.plant, self.tpl
         budget = self.points * 2 ** (k - 1)
         if k not in self._box:
@@ -304,17 +323,17 @@ class _Samples:
             else:
                 ref = plant._relative_phase(w, new)[0] + np.angle(plant.response(w, {})[0, 0] / p0, deg=True)
             rel = principal + 360.0 * np.rint((ref - principal) / 360.0)
-            P, rel = P[good], rel[good]
+            P, rel, X = P[good], rel[good], _normalised(plant, new)[good]
             if self.pairs is not None and len(self.pairs):
                 if i not in self._segments:
                     pairs = self.pairs if relevant is None else self.pairs[relevant]
                     self._segments[i] = _Segments(plant, tpl, i, self.X0, pairs) if len(pairs) else None
                 if self._segments[i] is not None:
-                    Ps, rs = self._segments[i].refine(SPACING / 2 ** min(k - 1, 2), budget)
-                    P, rel = np.r_[P, Ps], np.r_[rel, rs]
+                    Ps, rs, Xs = self._segments[i].refine(SPACING / 2 ** min(k - 1, 2), budget)
+                    P, rel, X = np.r_[P, Ps], np.r_[rel, rs], np.vstack([X, Xs])
             seg = self._segments.get(i)
             self.complete[(k, i)] = seg is None or seg.complete
-            self._values[(k, i)] = (P, rel)
+            self._values[(k, i)] = (P, rel, X)
         return self._values[(k, i)]
 
 
@@ -457,6 +476,160 @@ def confirm_gaps(bs, plant=None, levels: int = LEVELS, rtol: float = RTOL, point
     return out
 
 
+def _climb(f, X, h0: float = 1 / 16, h_min: float = 1e-8, iters: int = 600):
+    """Local maxima of ``f`` by compass search from each row of X (the unit box, (n, p)):
+    ``f(Y, rows)`` gives the values (NaN as −inf) of points Y (m, p) for the searches ``rows``
+    (m,), each search keeping its own objective. The best of the steps ±h along each axis is taken
+    if it improves (the next step then twice as long, up to h0), else h is halved, until h < h_min.
+    Returns the rows reached and their values."""
+    X = np.clip(np.array(X, dtype=float), 0.0, 1.0)
+    n, p = X.shape
+
+    def g(Y, rows):
+        v = f(Y, rows)
+        return np.where(np.isnan(v), -np.inf, v)
+
+    fx = g(X, np.arange(n))
+    h = np.full(n, h0)
+    E = np.vstack([np.eye(p), -np.eye(p)])
+    for _ in range(iters):
+        a = np.flatnonzero(h >= h_min)
+        if not a.size:
+            break
+        T = np.clip(X[a, None, :] + h[a, None, None] * E[None], 0.0, 1.0)
+        ft = g(T.reshape(-1, p), np.repeat(a, 2 * p)).reshape(a.size, 2 * p)
+        j = np.argmax(ft, axis=1)
+        best = ft[np.arange(a.size), j]
+        up = best > fx[a]
+        X[a[up]], fx[a[up]] = T[up, j[up]], best[up]
+        h[a[up]] = np.minimum(2.0 * h[a[up]], h0)
+        h[a[~up]] *= 0.5
+    return X, fx
+
+
+#: The questions a local search asks of a plant's forbidden intervals [lo, hi] (dB, (n, 2)) about a
+#: value v (dB): how high a band starting at or below v reaches (a gap's lower edge), how low (as
+#: minus its start) a band reaching at or above v starts (the upper edge), and how deep inside a
+#: band v lies (> 0: v forbidden).
+#: Arrays broadcast: lo, hi (..., 2) and v (..., 1) give (...).
+_QUESTIONS = (
+    lambda lo, hi, v: np.max(np.where(lo <= v, hi, -np.inf), axis=-1),
+    lambda lo, hi, v: np.max(np.where(hi >= v, -lo, -np.inf), axis=-1),
+    lambda lo, hi, v: np.max(np.where(np.isnan(lo), -np.inf, np.minimum(v - lo, hi - v)), axis=-1),
+)
+
+
+class _PointFamily:
+    """The forbidden intervals of |L0| (dB) that the plants of the family (normalised parameters X)
+    put at given nominal phases, for a per-point spec at frequency ``w`` (rad/s)."""
+
+    def __init__(self, bs, i, plant, p0):
+        self.kind, self.W, self.plant, self.p0 = bs.kind, float(np.atleast_1d(bs.spec)[i]), plant, p0
+        self.w = bs.w[i:i + 1]
+        self.lo = np.array([plant.ranges[k][0] for k in plant.names])
+        self.span = np.array([np.ptp(plant.ranges[k]) for k in plant.names])
+
+    def values(self, X):
+        X = np.atleast_2d(X)
+        return self.plant.response(self.w, {k: self.lo[j] + self.span[j] * X[:, j]
+                                            for j, k in enumerate(self.plant.names)})[0]
+
+    def intervals(self, P, phase_deg):
+        """(lo, hi) (..., 2): the intervals of plants of values P at phases (degrees; P and phases
+        broadcast together to (...)), NaN where absent (also for a plant undefined there)."""
+        from .bounds import _point_intervals
+
+        P, phase_deg = np.broadcast_arrays(P, phase_deg)
+        good = np.isfinite(P) & (P != 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            l1, h1, l2, h2 = _point_intervals(self.kind, self.W, np.where(good, P, 1.0), self.p0, phase_deg)
+        lo, hi = np.stack([l1, l2], axis=-1), np.stack([h1, h2], axis=-1)
+        lo[~good], hi[~good] = np.nan, np.nan
+        return lo, hi
+
+
+def _polish(family, phases, rows, Xc):
+    """Polish the gaps of rows of a per-point spec's bands (nominal phases ``phases``, degrees;
+    ``rows``: (s, e) band arrays, dB) by local searches over the parameter box from the best of the
+    candidate plants (normalised parameters Xc): how high the bands below each gap reach, how low
+    those above start, and whether any plant forbids points inside it. The plants found are added
+    and the rows asked again, until a round moves no edge of a row by more than EDGE_TOL_DB (the
+    row's gaps are confirmed) or ROUNDS ran (not confirmed). All rows' searches run together.
+    Returns (rows, found (normalised parameters (m, p)), confirmed (bool per row))."""
+    from .bounds import _union
+
+    phases = np.asarray(phases, dtype=float)
+    rows, n = list(rows), len(rows)
+    sure, open_ = np.zeros(n, dtype=bool), np.ones(n, dtype=bool)
+    def banded(X, P):   # per row: the candidates with a band at its phase, and their intervals
+        lo, hi = family.intervals(P[None, :], phases[:, None])
+        some = ~np.all(np.isnan(lo), axis=2)
+        return [(X[m], a[m], b[m]) for m, a, b in zip(some, lo, hi)]
+
+    cand = banded(Xc, family.values(Xc))
+    found = []
+    for _ in range(ROUNDS):
+        gaps, q = {}, []     # q: (row, question, value)
+        for r in np.flatnonzero(open_):
+            s, e = rows[r]
+            _, ga, gb = _row_gaps(s[None, :], e[None, :])
+            if not ga.size:
+                open_[r], sure[r] = False, True
+                continue
+            gaps[r] = (ga, gb)
+            q += [(r, 0, a) for a in ga] + [(r, 1, b) for b in gb]
+            q += [(r, 2, m) for a, b in zip(ga, gb) for m in np.linspace(a, b, PROBES + 2)[1:-1]]
+        if not q:
+            break
+        q_row = np.array([r for r, _, _ in q])
+        q_kind = np.array([k for _, k, _ in q])
+        q_val = np.array([v for _, _, v in q], dtype=float)
+        starts, owner = [], []
+        for r in gaps:   # each question's best candidates, a row's questions of a kind at once
+            for k in range(3):
+                j = np.flatnonzero((q_row == r) & (q_kind == k))
+                Xr, lo_r, hi_r = cand[r]
+                score = _QUESTIONS[k](lo_r[None], hi_r[None], q_val[j][:, None, None])
+                score = np.where(np.isnan(score), -np.inf, score)
+                top = (np.argpartition(-score, STARTS - 1, axis=1)[:, :STARTS] if score.shape[1] > STARTS
+                       else np.argsort(-score, axis=1))
+                fine = np.isfinite(np.take_along_axis(score, top, axis=1))
+                starts.append(Xr[top[fine]])
+                owner.append(np.broadcast_to(j[:, None], top.shape)[fine])
+        owner = np.concatenate(owner)
+
+        def f(Y, searches):
+            j = owner[searches]
+            lo, hi = family.intervals(family.values(Y), phases[q_row[j]])
+            out = np.full(len(Y), -np.inf)
+            for k in range(3):
+                m = q_kind[j] == k
+                if m.any():
+                    out[m] = _QUESTIONS[k](lo[m], hi[m], q_val[j][m][:, None])
+            return out
+
+        Xs, fs = _climb(f, np.vstack(starts)) if owner.size else (np.zeros((0, Xc.shape[1])), np.zeros(0))
+        keep = np.isfinite(fs)
+        new, new_row = Xs[keep], q_row[owner[keep]]
+        found.append(new)
+        Pn = family.values(new)
+        for r, (ga, gb) in gaps.items():
+            mine = new_row == r
+            nlo, nhi = family.intervals(Pn[mine], np.full(np.count_nonzero(mine), phases[r]))
+            s, e = rows[r]
+            s2, e2 = (v[0] for v in _union(np.r_[s, nlo.ravel()][None, :], np.r_[e, nhi.ravel()][None, :]))
+            s2, e2 = s2[~np.isnan(s2)], e2[~np.isnan(e2)]
+            _, na, nb = _row_gaps(s2[None, :], e2[None, :])
+            rows[r] = (s2, e2)
+            if na.size == ga.size and np.all(np.abs(na - ga) <= EDGE_TOL_DB) and np.all(np.abs(nb - gb) <= EDGE_TOL_DB):
+                open_[r], sure[r] = False, True
+        # every row's candidates gain the plants found (for any row)
+        cand = [tuple(np.vstack([c, m]) for c, m in zip(old, more)) for old, more in zip(cand, banded(new, Pn))]
+        if not open_.any():
+            break
+    return rows, (np.vstack(found) if found else Xc[:0]), sure
+
+
 def _refine_frequency(bs, tpl, i, r, samples, levels, rtol, options, check):
     """Refine frequency ``i`` of bound set ``bs`` (template ``tpl``) at its rows (phases) ``r`` with gaps. Returns the rows' new bands
     (lists of arrays), the bound sets whose exact evaluation the result adds, the number of plants
@@ -487,9 +660,14 @@ def _refine_frequency(bs, tpl, i, r, samples, levels, rtol, options, check):
             relevant = _relevant_pairs(samples.tpl, i, samples.pairs, (ph[orig[0]], orig[1], orig[2]), zone)
     pts, rel = tpl.points[i], tpl.relative_phase_deg[i]
     extra, n, level = [], tpl.n, 0
+    # per-point specs over a parameter box: the gaps are polished by local search from the samples
+    family = (_PointFamily(bs, i, samples.plant, tpl.nominal_values[i])
+              if per_point and samples.X0 is not None and samples.plant.names else None)
+    cand, found = [samples.X0] if family is not None else [], []
     for level in range(1, levels + 1):
-        P, R = samples.level(level, i, relevant)
+        P, R, X = samples.level(level, i, relevant)
         n += P.size
+        cand.append(X)
         if per_point:   # the nominal (already counted) and the new plants
             t = Template(tpl.w[i:i + 1], np.r_[tpl.nominal_values[i], P][None, :], 0, None,
                          tpl.nominal_phase_deg[i:i + 1], np.r_[0.0, R][None, :])
@@ -514,8 +692,21 @@ def _refine_frequency(bs, tpl, i, r, samples, levels, rtol, options, check):
         has_gap[cur[0]] = True
         final = level == levels
         moving = has_gap & (streak < 2) & (not final)
+        if family is not None:   # the rows done with sampling: polished, all together
+            ks = np.flatnonzero(~moving)
+            polished, fx, sure = _polish(family, ph[active[ks]], [
+                (lo[k][~np.isnan(lo[k])], hi[k][~np.isnan(hi[k])]) for k in ks], np.vstack(cand))
+            found.append(fx)
+            for k, (s, e), ok_k in zip(ks, polished, sure):
+                _, ga, gb = _row_gaps(s[None, :], e[None, :])
+                if not ok_k:   # closed, to be safe
+                    s, e = (v[0] for v in _union(np.r_[s, ga][None, :], np.r_[e, gb][None, :]))
+                    s, e = s[~np.isnan(s)], e[~np.isnan(e)]
+                (check.kept if ok_k else check.unconfirmed).extend(
+                    (w, float(ph[active[k]]), float(a), float(b)) for a, b in zip(ga, gb))
+                out_lo[active[k]], out_hi[active[k]] = s, e
         for k in range(active.size):
-            if moving[k]:
+            if moving[k] or family is not None:
                 continue
             g = cur[0] == k
             bad = g & (~ok | (streak[k] < 2))           # not held still at two levels running
@@ -534,6 +725,13 @@ def _refine_frequency(bs, tpl, i, r, samples, levels, rtol, options, check):
         sel = moving[cur[0]]
         prev = (active[cur[0][sel]], cur[1][sel], cur[2][sel])
         active, cur_lo, cur_hi, streak = active[moving], lo[moving], hi[moving], streak[moving]
+    if found and sum(len(x) for x in found):   # the plants the polishing found, for the exact evaluation
+        Pf = family.values(np.vstack(found))
+        Pf = Pf[np.isfinite(Pf) & (Pf != 0)]
+        t = Template(tpl.w[i:i + 1], np.r_[tpl.nominal_values[i], Pf][None, :], 0, None,
+                     tpl.nominal_phase_deg[i:i + 1], np.r_[0.0, np.angle(Pf / tpl.nominal_values[i], deg=True)][None, :])
+        b = _rebuild(bs, i, t, ph, opts)[2]
+        extra += [b] if b is not None else []
     # the sparse template's gaps with no refined gap inside were false
     fin = _row_gaps(*_padded(out_lo, out_hi))
     unc = [(p, a, b) for (wu, p, a, b) in check.unconfirmed if wu == w]

@@ -7,10 +7,10 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from properties import counted
+from properties import counted, examples
 from qftedu import Template, UncertainPlant, bounds
 from qftedu.cases import horowitz as hz
 from qftedu.cases import toolbox_example1 as ex
@@ -126,17 +126,21 @@ def test_real_gap_is_kept_and_true():
             assert np.max(np.abs(L / (1 + L))) <= 2.0 * (1 + 1e-9), (ph, a, c, m)
 
 
-def test_unconfirmed_gaps_are_closed_and_flagged():
-    """With one refinement level no gap can be confirmed (two levels running are needed): the
-    gaps that stay open are closed, forbidden, with a warning."""
+def test_unconfirmed_gaps_are_closed_and_flagged(monkeypatch):
+    """With one polishing round no gap can be confirmed (a round must leave the edges where the
+    previous one put them): the gaps that stay open are closed, forbidden, with a warning."""
+    import qftedu.gaps
+
+    monkeypatch.setattr(qftedu.gaps, "ROUNDS", 1)
     tpl = FOLD.template([1.0], "grid", n=5)
     with pytest.warns(GapWarning, match="not confirmed"):
         b = bounds.margin(tpl, 2.0, confirm_gaps=False)
         b = confirm_gaps(b, levels=1, warn=True, max_points=400)
-    assert b.gap_check.unconfirmed and not b.gap_check.kept
-    assert gaps_at(b, 0)[0].size == 0
-    w, ph, a, c = b.gap_check.unconfirmed[0]
-    assert not b.satisfied(np.array([_L0(0.5 * (a + c), ph)]))[0]
+    assert b.gap_check.unconfirmed
+    for w, ph, a, c in b.gap_check.unconfirmed:
+        assert not b.satisfied(np.array([_L0(0.5 * (a + c), ph)]))[0]
+    kept = {(ph, a, c) for w, ph, a, c in b.gap_check.kept}
+    assert {tuple(g) for g in zip(*gaps_at(b, 0))} == kept
 
 
 # ---- tracking and the running example -----------------------------------------------------------
@@ -214,3 +218,40 @@ def test_gaps_are_flagged_when_not_confirmed():
     assert "unconfirmed gaps" in repr(b)
     c = bounds.margin(tpl, ex.margin, confirm_gaps=True)
     assert c.unconfirmed_gaps == [] and "unconfirmed" not in repr(c)
+
+
+def _folded(k1, decades, centre, lag_deg, w, a):
+    """k·e^(−τ·d(k)·s)/(s(s/a + 1)), k over ``decades`` from k1, τ up to a phase lag of ``lag_deg``
+    at ω = w where d(k) = 1: the delay grows away from a gain near the middle of the range, so the
+    template folds and its bounds have real gaps between the prongs' bands."""
+    lk1 = np.log10(k1)
+    return UncertainPlant(
+        lambda s, k, tau: k * np.exp(-tau * ((np.log10(k) - lk1) / decades - centre) ** 2 * s) / (s * (s / a + 1)),
+        nominal=dict(k=k1 * 10 ** (decades / 2), tau=0.0), k=(k1, k1 * 10 ** decades),
+        tau=(0.0, 4 * np.radians(lag_deg) / w))
+
+
+@pytest.mark.property
+@settings(max_examples=examples(12), deadline=None)
+@given(k1=st.floats(0.1, 10.0), decades=st.floats(0.5, 1.5), centre=st.floats(0.3, 0.7),
+       lag_deg=st.floats(60.0, 200.0), w=st.floats(1e-2, 1e2), a_rel=st.floats(0.1, 10.0),
+       kind=st.sampled_from(["margin", "sensitivity"]), spec=st.floats(1.2, 2.5),
+       method=st.sampled_from(["edges", "grid", "random"]), n=st.integers(3, 5))
+@counted
+def test_kept_gaps_of_folded_families_hold(k1, decades, centre, lag_deg, w, a_rel, kind, spec, method, n):
+    """On random folded families (real gaps, over four decades of frequency), every |L0| inside a
+    gap that the refined margin or sensitivity bound keeps meets the spec for a dense brute-force
+    family, 0.01 dB inside its edges; and no gap is left unconfirmed."""
+    plant = _folded(k1, decades, centre, lag_deg, w, a_rel * w)
+    tpl = plant.template([w], method, n=n if method != "random" else 4 * n)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GapWarning)
+        b = getattr(bounds, kind)(tpl, spec, confirm_gaps=True)
+    assert not b.gap_check.unconfirmed
+    P = plant.response([w], _dense(plant, 100, 4000, 30))[0]
+    p0 = tpl.nominal_values[0]
+    for ph, a, c in zip(*gaps_at(b, 0)):
+        for m in ([a + 0.01, 0.5 * (a + c), c - 0.01] if c - a > 0.02 else [0.5 * (a + c)]):
+            L = _L0(m, ph) * P / p0
+            T = np.abs(L / (1 + L)) if kind == "margin" else np.abs(1 / (1 + L))
+            assert T.max() <= spec * (1 + 1e-9), (ph, a, c, m)
