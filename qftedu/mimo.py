@@ -271,13 +271,23 @@ def _closed_responses(plant, w, params, closed):
 def effective_template(plant: UncertainMIMOPlant, w, k: int, closed: dict, method: str = "grid", n: int = 11) -> Template:
     """The template of loop ``k``'s effective plant at the frequencies ``w`` (rad/s), with the loops
     in ``closed`` ({index: controller TF}) closed, over the parameter sets of ``method`` (``grid``
-    with n points a parameter, ``random`` with n draws, or ``vertices``), the nominal first."""
+    with n points a parameter, ``random`` with n draws, or ``vertices``), the nominal first.
+
+    Phases are continuous: every effective plant's is followed from far below the lowest design
+    frequency up a grid fine enough for steps below 20° (as :meth:`UncertainPlant.template` does),
+    so sparse design frequencies do not wrap them."""
     w = _checks.frequencies(w, "w")
     _check_loop(plant, k, "k")
     params = _family(plant, method, n)
-    P, g = _closed_responses(plant, w, params, closed)
-    pe = effective_plant(P, g, k, list(closed))
-    return Template(w, pe, 0, params)
+
+    def values(x):
+        P, g = _closed_responses(plant, x, params, closed)
+        return effective_plant(P, g, k, list(closed))
+
+    pe = values(w)
+    phase, _, _ = plant._first._follow(w, values)
+    phase = np.degrees(phase)
+    return Template(w, pe, 0, params, phase[:, 0], phase - phase[:, :1])
 
 
 def coupling_bounds(plant: UncertainMIMOPlant, w, k: int, closed: dict, i: int, j: int, W, method: str = "grid",

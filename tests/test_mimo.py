@@ -161,3 +161,21 @@ def test_validate_against_direct_evaluation(plant, loops, s):
     assert np.isclose(rep["coupling 12"], worst12) and np.isclose(rep["margin 2"], worstM2)
     assert np.isclose(rep["tracking 1"], worstT1)
     assert rep["stability"] == max(mimo.closed_loop_poles(plant.tf(a=ak), loops).real.max() for ak in a)
+
+
+def test_effective_template_phases_are_followed_across_sparse_frequencies():
+    """With a delay, the effective plant's phase falls by more than 180° between design frequencies a
+    decade apart: the template's phases follow it (truth: the phase unwrapped on a dense grid)."""
+    s = control.tf("s")
+    delayed = mimo.UncertainMIMOPlant(
+        lambda s, a: [[a * np.exp(-0.5 * s) / (s + 1), 0.3 / (s + 2)], [0.2 / (s + 3), 1 / (s + a)]], a=(1.0, 3.0))
+    w = np.array([0.1, 1.0, 10.0, 30.0])
+    closed = {1: 2.0 / (s + 1)}
+    tpl = mimo.effective_template(delayed, w, 0, closed, "grid", 3)
+    dense = np.unique(np.r_[np.geomspace(1e-3, 30.0, 20001), w])
+    P, g = mimo._closed_responses(delayed, dense, tpl.params, closed)
+    truth = np.degrees(np.unwrap(np.angle(mimo.effective_plant(P, g, 0, [1])), axis=0))
+    at = np.searchsorted(dense, w)
+    np.testing.assert_allclose(tpl.nominal_phase_deg, truth[at, 0], atol=1e-6)
+    np.testing.assert_allclose(tpl.phase_deg, truth[at], atol=1e-6)
+    assert tpl.nominal_phase_deg[-1] < -720.0

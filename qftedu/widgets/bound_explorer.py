@@ -199,8 +199,7 @@ class BoundExplorer(Widget):
         (pa, ma), (pb, mb) = self._bound_lines(bs, j_b)
         self.above_line.set_data(pa, ma)
         self.below_line.set_data(pb, mb)
-        j = int(np.clip(np.rint(phi - bs.phases[0]), 0, bs.phases.size - 1))
-        lo, hi = bs.lo[j_b][j], bs.hi[j_b][j]
+        lo, hi = (v[0] for v in bs.bands_at(j_b, phi))     # the very phase, on the grid or not
         keep = ~np.isnan(lo)
         self.band_edges = [(float(a), float(b)) for a, b in zip(lo[keep], hi[keep])]
         self.forbidden = bool(bs.forbidden_at(j_b, phi, mag))
