@@ -97,25 +97,58 @@ def test_typed_value_is_kept_exactly_when_the_slider_echoes_it():
     assert ls.elements[0].params["k"] == 45.0
 
 
-def test_late_echoes_do_not_reach_the_next_element():
-    """The browser's echo of a value may arrive after the selection moved on (the browser tests
-    caught this): neither the hidden slider's echo nor a visible slider's echo of the previous
-    element's value may change the element now selected."""
+def test_late_values_do_not_reach_the_next_element():
+    """A value from the browser may arrive after the selection moved on (a drag's last move, the
+    echo of a value the kernel set): it reaches the previous selection's sliders and number boxes,
+    which no longer edit anything, never the element selected now."""
     ls = LoopShaper()
     ls.texts[0].value = 300.0                 # gain k = 300 (log slider of slot 0)
+    old_log, old_lin = ls.sliders[0]
+    old_text = ls.texts[0]
     ls.kind.value = "lead"
     ls.add.click()                            # now editing the lead: slot 0 is phase_deg (linear)
     lead = ls.elements[1]
-    ls.sliders[0][0].value = 300.0000000000001    # the hidden log slider's late echo
+    old_log.value = 300.0000000000001         # the gain slider's late echo
+    old_lin.value = 0.25
+    old_text.value = 299.0
     assert ls.elements[1] == lead and ls.elements[0].params["k"] == 300.0
     assert "one network" not in ls.readout.value  # not read as a 300° lead
     ls.kind.value = "real pole"
     ls.add.click()                            # slot 0: the pole's w (log slider again)
     pole = ls.elements[2]
-    ls.sliders[0][0].value = 300.0000000000001    # the same late echo, now on a visible slider
-    assert ls.elements[2] == pole
-    ls.sliders[0][1].value = 0.5238095238     # the linear slider's echo of the lead's 45° (hidden now)
-    assert ls.elements[2] == pole
+    old_log.value = 3.0
+    assert ls.elements[2] == pole and ls.elements[0].params["k"] == 300.0
+
+
+def test_every_move_is_applied_even_back_to_an_earlier_value():
+    """A drag back to a value the slider had before (wiggling a handle) moves the loop: the old
+    echo filter ignored any value equal to one of the last 8 the kernel set (issue 16)."""
+    ls = LoopShaper()
+    log = ls.sliders[0][0]
+    seen = []
+    for v in [2.0, 3.0, 2.0, 3.0, 1.0, 2.0, 1.0, 1.0, 5.0, 2.0]:
+        log.value = v
+        assert ls.elements[0].params["k"] == v
+        assert ls.texts[0].value == v
+        assert ls.selected.options[0][0] == f"1: {shaping.gain(v)}"
+        _, mag = ls.loop_line.lines[2].get_data()
+        full = 20 * np.log10(v * np.abs(horowitz.problem.nominal(1j * ls.w)))
+        np.testing.assert_allclose(mag, full, atol=1e-9)
+        seen.append(ls.readout.value)
+    assert seen[0] == seen[2] and seen[1] == seen[3] and seen[0] != seen[1]
+
+
+def test_typed_values_beyond_the_slider_stay_typed():
+    """A typed gain beyond the slider's range puts the handle at the end of the track; the slider's
+    echo of that position does not clip the gain."""
+    ls = LoopShaper()
+    ls.texts[0].value = 1e9
+    log = ls.sliders[0][0]
+    assert log.value == 1e7 and ls.elements[0].params["k"] == 1e9
+    log.value = 1e7 * (1 + 1e-15)
+    assert ls.elements[0].params["k"] == 1e9
+    log.value = 1e6
+    assert ls.elements[0].params["k"] == 1e6
 
 
 def test_margin_checked_between_design_frequencies():

@@ -2,8 +2,6 @@
 every design frequency and the U-contour, with live readouts (thesis §4.6, §6.10.1)."""
 from __future__ import annotations
 
-from collections import deque
-
 import ipywidgets as widgets
 import numpy as np
 
@@ -105,26 +103,15 @@ class LoopShaper(Widget):
         self.undo = widgets.Button(description="undo", layout=widgets.Layout(width="60px"))
         self.export = widgets.Button(description="export K", layout=widgets.Layout(width="80px"))
         self.selected = widgets.Dropdown(description="edit", layout=widgets.Layout(width="300px"))
-        self.sliders, self.texts, self._sent = [], [], {}
-        for _ in range(2):
-            # fixed ranges (a range changed with the value races it in the browser); the linear
-            # slider is the fraction of the parameter's range; the number box shows the value
-            log = widgets.FloatLogSlider(base=10, min=LOG_RANGE[0], max=LOG_RANGE[1], step=None, readout=False,
-                                         layout=widgets.Layout(width="230px"))
-            lin = widgets.FloatSlider(min=0, max=1, step=None, readout=False, layout=widgets.Layout(width="230px"))
-            text = widgets.FloatText(layout=widgets.Layout(width="90px"))
-            self.sliders.append((log, lin))
-            self._sent.update({id(log): deque(maxlen=8), id(lin): deque(maxlen=8)})
-            self.texts.append(text)
+        # the selected element's parameters: a slider (log or linear) and a number box each, made
+        # anew for every selection (see _select), in this box
+        self.sliders, self.texts = [], []
+        self._slots = widgets.HBox([], layout=widgets.Layout(flex_flow="row wrap"))
         self.add.on_click(lambda b: self._add())
         self.remove.on_click(lambda b: self._remove())
         self.undo.on_click(lambda b: self._undo())
         self.export.on_click(lambda b: self._export())
         self.selected.observe(lambda c: self._select(), names="value")
-        for k, (log, lin) in enumerate(self.sliders):
-            log.observe(lambda c, k=k: self._param_changed(k, c["new"], "log"), names="value")
-            lin.observe(lambda c, k=k: self._param_changed(k, c["new"], "lin"), names="value")
-            self.texts[k].observe(lambda c, k=k: self._param_changed(k, c["new"]), names="value")
         self._quiet = False
 
         # figure: bounds and U-contour once, then L0 and its design-frequency markers
@@ -145,8 +132,7 @@ class LoopShaper(Widget):
                            for x in wd]
         ax.legend(loc="lower left", fontsize=6, ncol=3)
         buttons = widgets.HBox([self.kind, self.add, self.remove, self.undo, self.export])
-        params = widgets.HBox([self.selected] + [widgets.HBox([*pair, t]) for pair, t in zip(self.sliders, self.texts)],
-                              layout=widgets.Layout(flex_flow="row wrap"))
+        params = widgets.HBox([self.selected, self._slots], layout=widgets.Layout(flex_flow="row wrap"))
         self._refresh_list(len(self.elements) - 1)
         self._finish([buttons, params], watch=[])
 
@@ -193,46 +179,52 @@ class LoopShaper(Widget):
         return e, ELEMENT_KINDS[_KIND_OF[e.kind]][1]
 
     def _select(self):
-        """Show the sliders of the selected element, set to its parameters."""
+        """Show the selected element's parameters: for each, a new slider (log or linear) at its
+        value and a number box. New widgets for every selection: a value still on its way from the
+        browser for the previous selection's sliders (a drag's last move, an echo) reaches widgets
+        no longer observed, never the element selected now."""
         if self._quiet:
             return
-        self._quiet = True
         e, spec = self._spec()
         self._edited = False
-        for k, ((log, lin), text) in enumerate(zip(self.sliders, self.texts)):
-            if k < len(spec):
-                name, scale, lo, hi, _ = spec[k]
-                value = e.params[name]
-                show, hide = (log, lin) if scale == "log" else (lin, log)
-                self._drive(show, _to_slider(scale, lo, hi, value))
-                show.description = name
-                show.layout.display, hide.layout.display, text.layout.display = "", "none", ""
-                text.value = float(value)
-            else:
-                log.layout.display = lin.layout.display = text.layout.display = "none"
-        self._quiet = False
+        self.sliders, self.texts, slots = [], [], []
+        for k, (name, scale, lo, hi, _) in enumerate(spec):
+            # fixed ranges (a range changed with the value races it in the browser); the linear
+            # slider is the fraction of the parameter's range; the number box shows the value
+            value = float(e.params[name])
+            log = widgets.FloatLogSlider(base=10, min=LOG_RANGE[0], max=LOG_RANGE[1], step=None, readout=False,
+                                         layout=widgets.Layout(width="230px"))
+            lin = widgets.FloatSlider(min=0, max=1, step=None, readout=False, layout=widgets.Layout(width="230px"))
+            shown, hidden = (log, lin) if scale == "log" else (lin, log)
+            shown.value, shown.description = _to_slider(scale, lo, hi, value), name
+            hidden.layout.display = "none"
+            text = widgets.FloatText(value=value, layout=widgets.Layout(width="90px"))
+            shown.observe(lambda c, k=k, w=shown: self._param_changed(k, c["new"], w), names="value")
+            text.observe(lambda c, k=k, w=text: self._param_changed(k, c["new"], w), names="value")
+            self.sliders.append((log, lin))
+            self.texts.append(text)
+            slots.append(widgets.HBox([shown, text]))
+        self._slots.children = slots
 
-    def _drive(self, slider, value):
-        """Set a slider from the kernel, remembering the value so that its echo is ignored."""
-        self._sent[id(slider)].append(value)
-        slider.value = value
-
-    def _param_changed(self, k, value, slider=None):
+    def _param_changed(self, k, value, source):
+        """A value from parameter ``k``'s slider or number box (``source``). Applied unless it
+        says nothing new: a slider at the position of the parameter's present value (an echo of
+        what the kernel set, or a move back onto it), or a box showing that value."""
         if self._quiet:
             return
         e, spec = self._spec()
-        if e is None or k >= len(spec):
+        if e is None or k >= len(spec) or k >= len(self.texts):
             return
-        name = spec[k][0]
-        if slider is not None:
-            # a browser echoes back a value the kernel gave a slider (to rounding), possibly after
-            # the selection has moved on: ignore those echoes, and any event of the hidden slider
-            if (slider == "log") != (spec[k][1] == "log"):
+        if source is not self.texts[k] and source not in self.sliders[k]:
+            return            # a widget of an earlier selection
+        name, scale, lo, hi, _ = spec[k]
+        now = float(e.params[name])
+        if source is self.texts[k]:
+            if value == now:
                 return
-            s = self.sliders[k][0 if slider == "log" else 1]
-            if any(abs(value - v) <= 1e-9 * abs(v) + 1e-12 for v in self._sent[id(s)]):
+        else:
+            if abs(value - _to_slider(scale, lo, hi, now)) <= 1e-9 * max(abs(value), 1e-300):
                 return
-            _, scale, lo, hi, _ = spec[k]
             value = value if scale == "log" else lo + value * (hi - lo)
         params = {n: e.params[n] for n, *_ in spec}
         params[name] = float(value)
@@ -247,10 +239,11 @@ class LoopShaper(Widget):
         i = self.selected.value
         self.elements[i] = new
         self._quiet = True
-        scale = spec[k][1]
-        lo, hi = spec[k][2:4]
-        self._drive(self.sliders[k][0] if scale == "log" else self.sliders[k][1], _to_slider(scale, lo, hi, value))
-        self.texts[k].value = float(value)
+        # the other control follows: the number box a slider, the slider a typed value
+        if source is self.texts[k]:
+            self.sliders[k][0 if scale == "log" else 1].value = _to_slider(scale, lo, hi, value)
+        else:
+            self.texts[k].value = float(value)
         opts = list(self.selected.options)
         opts[i] = (f"{i + 1}: {new}", i)
         self.selected.options = opts  # resets the selection: restore it
