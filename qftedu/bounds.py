@@ -37,6 +37,8 @@ PHASES = np.linspace(-360.0, 0.0, 361)
 _UNION_GROUPS = 4
 #: Two phases (degrees) closer than this modulo 360° are the same grid phase.
 _PHASE_TOL = 1e-9
+#: Off-grid band rows a BoundSet remembers (see BoundSet._bands_off_grid) before forgetting all.
+_OFF_GRID_CACHE = 20000
 #: Magnitudes of |L0| beyond ±this many dB count as "any gain" when judging feasibility.
 FEASIBLE_DB = 200.0
 
@@ -343,11 +345,29 @@ class BoundSet:
             k = int(np.argmax(~on))
             raise ValueError(f"the {self.kind} bound at ω = {self.w[i]:g} rad/s has no bands at phase "
                              f"{ph[k]:.10g}° (off its phase grid) and cannot compute them there")
-        lo_off, hi_off = self._bands(i, ph[~on])
+        lo_off, hi_off = self._bands_off_grid(i, ph[~on])
         k = max(self.lo[i].shape[1], lo_off.shape[1])
         lo, hi = np.full((ph.size, k), np.nan), np.full((ph.size, k), np.nan)
         lo[on, :self.lo[i].shape[1]], hi[on, :self.hi[i].shape[1]] = self.lo[i][j[on]], self.hi[i][j[on]]
         lo[~on, :lo_off.shape[1]], hi[~on, :hi_off.shape[1]] = lo_off, hi_off
+        return lo, hi
+
+    def _bands_off_grid(self, i: int, phases):
+        """The bands computed at these very phases, remembered per (frequency, phase): a loop
+        shaper's gain drag asks again and again at the same phases (a gain moves no phase)."""
+        cache = self.__dict__.setdefault("_off_grid", {})
+        todo = np.array([p for p in dict.fromkeys(phases.tolist()) if (i, p) not in cache])
+        if todo.size:
+            if len(cache) > _OFF_GRID_CACHE:
+                cache.clear()
+            lo, hi = self._bands(i, todo)
+            for p, a, b in zip(todo.tolist(), lo, hi):
+                cache[(i, p)] = (a, b)
+        rows = [cache[(i, p)] for p in phases.tolist()]
+        k = max(len(a) for a, _ in rows)
+        lo, hi = np.full((len(rows), k), np.nan), np.full((len(rows), k), np.nan)
+        for j, (a, b) in enumerate(rows):
+            lo[j, :len(a)], hi[j, :len(b)] = a, b
         return lo, hi
 
     def clearance_db(self, L0) -> np.ndarray:

@@ -10,6 +10,20 @@ a browser snaps a slider's value to min + k·step when it shows it and sends the
 back, so a value off that grid would change just by being displayed (the browser tests caught
 this). Their readouts show the value rounded by ``readout_format``.
 
+Drawing only what changes. A widget names the artists its ``update()`` changes
+(:meth:`Widget._animate`); on an ipympl canvas they are drawn over a cached image of the rest of the
+figure (blitting: the chart, grids and bounds are rendered once, at each full draw), and the frame is
+sent at once, without the browser's round trip that ``draw_idle`` makes. A change of anything else
+(limits, titles, a bound) asks for a full draw (``_redraw(full=True)``). Without ipympl every
+draw is a full one, and the artists are drawn as any other (saved figures and the static site are
+unchanged).
+
+Coalescing. A drag sends a slider value per pointer move, faster than a figure can be drawn; each is
+applied to the widget's state at once, but ``update()`` for values from the browser runs at most
+once every :data:`FRAME_PERIOD` seconds: the first at once, the latest one FRAME_PERIOD after the
+last (so the final state is always drawn, and the kernel never falls behind a drag). Values set
+by code (a notebook cell, a test) update at once.
+
 An ipympl canvas is opened with its size in pixels (:func:`_sized_canvas`). ipympl gives a new
 canvas the size (0, 0) and sends the real one only when the browser reports it is ready; the
 browser's handler of that change draws the figure's last image first, and when that image failed
@@ -19,12 +33,57 @@ drawn at that size from the start and the later message changes nothing.
 """
 from __future__ import annotations
 
+import asyncio
+import html
+import struct
 import sys
+import time
+import zlib
 from contextlib import contextmanager
 
 import ipywidgets as widgets
 import matplotlib as mpl
 import matplotlib.pyplot as plt
+import numpy as np
+
+#: Updates from the browser at most this often (s) during a drag: 25 frames a second.
+FRAME_PERIOD = 0.04
+
+
+def png(rgba: np.ndarray, level: int = 1) -> bytes:
+    """An RGBA image (h, w, 4) of uint8 as PNG bytes: no row filter, zlib level ``level``. Five
+    times faster than Pillow's encoder on a figure's frames (mostly unchanged, zero pixels), which
+    is what a widget's frame costs the kernel most."""
+    h, w, _ = rgba.shape
+    raw = np.empty((h, 4 * w + 1), dtype=np.uint8)
+    raw[:, 0] = 0                                   # filter type 0 (none) for every row
+    raw[:, 1:] = rgba.reshape(h, 4 * w)
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 6, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(raw.tobytes(), level)) + chunk(b"IEND", b""))
+
+
+def _diff_image(canvas):
+    """matplotlib's ``FigureCanvasWebAggCore.get_diff_image`` (the frame a web canvas sends: the
+    whole image, or only the pixels changed since the last frame, the rest transparent), encoded by
+    :func:`png`. Installed on the ipympl canvases of the widgets."""
+    if not canvas._png_is_old:
+        return None
+    pixels = np.asarray(canvas.get_renderer().buffer_rgba())
+    buff = pixels.view(np.uint32).squeeze(2)
+    if canvas._force_full or buff.shape != canvas._last_buff.shape or (pixels[:, :, 3] != 255).any():
+        canvas.set_image_mode("full")
+        output = buff
+    else:
+        canvas.set_image_mode("diff")
+        output = np.where(buff != canvas._last_buff, buff, 0)
+    canvas._last_buff = buff.copy()
+    canvas._force_full = False
+    canvas._png_is_old = False
+    return png(output.view(dtype=np.uint8).reshape((*output.shape, 4)))
 
 
 @contextmanager
@@ -58,12 +117,35 @@ class Widget:
         with plt.ioff(), _sized_canvas(figsize):
             fig, axes = plt.subplot_mosaic(mosaic, figsize=figsize)
         canvas = fig.canvas
+        self._dynamic, self._background, self._last_update, self._timer = [], None, -1e9, None
         if isinstance(canvas, widgets.DOMWidget):
             canvas.header_visible = False
             canvas.toolbar_position = "left"
             canvas.resizable = False
+            canvas.mpl_connect("draw_event", self._on_full_draw)
+            if hasattr(canvas, "get_diff_image") and hasattr(canvas, "_last_buff"):
+                canvas.get_diff_image = lambda: _diff_image(canvas)
         self.fig = fig
         return axes
+
+    @property
+    def _blits(self) -> bool:
+        return isinstance(self.fig.canvas, widgets.DOMWidget)
+
+    def _animate(self, *artists):
+        """Name artists that :meth:`update` changes: on an ipympl canvas they are drawn over a
+        cached image of the rest of the figure."""
+        self._dynamic += artists
+        if self._blits:
+            for a in artists:
+                a.set_animated(True)
+
+    def _on_full_draw(self, event):
+        """After every full draw: keep the image of the static figure, then draw the changing
+        artists on it (a full draw leaves animated artists out)."""
+        self._background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
+        for a in self._dynamic:
+            self.fig.draw_artist(a)
 
     def _finish(self, controls, watch=None):
         """Lay out ``controls`` (a list of widgets), the readout and the figure; every control in
@@ -77,7 +159,7 @@ class Widget:
         self.ui = widgets.VBox(parts)
         for c in controls if watch is None else watch:
             if hasattr(c, "value"):
-                c.observe(lambda change: self.update(), names="value")
+                c.observe(lambda change: self._changed(change["owner"]), names="value")
         self.fig.tight_layout()
         self.update()
 
@@ -93,5 +175,46 @@ class Widget:
     def update(self):  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _redraw(self):
-        self.fig.canvas.draw_idle()
+    def _changed(self, control=None):
+        """A control changed: :meth:`update` now, or, for a value from the browser within
+        FRAME_PERIOD of the last update, once FRAME_PERIOD after it (with the latest values)."""
+        from_browser = bool(getattr(control, "_property_lock", None))
+        try:
+            loop = asyncio.get_running_loop()
+        except RuntimeError:
+            loop = None
+        wait = self._last_update + FRAME_PERIOD - time.monotonic()
+        if not from_browser or loop is None or (wait <= 0 and self._timer is None):
+            self._run_update()
+        elif self._timer is None:
+            self._timer = loop.call_later(max(wait, 0.0), self._late_update)
+
+    def _run_update(self):
+        if self._timer is not None:
+            self._timer.cancel()
+            self._timer = None
+        self._last_update = time.monotonic()
+        self.update()
+
+    def _late_update(self):
+        """The coalesced update, run by the event loop: an error is shown in the readout (there is
+        no caller to raise it to)."""
+        self._timer = None
+        try:
+            self._run_update()
+        except Exception as err:  # noqa: BLE001
+            self.readout.value = f"<b>{html.escape(f'{type(err).__name__}: {err}')}</b>"
+
+    def _redraw(self, full: bool = False):
+        """Show the figure's changes: the changing artists over the cached background (blitting,
+        a frame sent at once), or a full draw when ``full``, before the first full draw, or
+        without ipympl."""
+        canvas = self.fig.canvas
+        if full or not self._blits or self._background is None or not self._dynamic:
+            self._background = None if self._blits else self._background   # stale until redrawn
+            canvas.draw_idle()
+            return
+        canvas.restore_region(self._background)
+        for a in self._dynamic:
+            self.fig.draw_artist(a)
+        canvas.blit(self.fig.bbox)

@@ -131,6 +131,7 @@ class LoopShaper(Widget):
         self.dot_labels = [ax.annotate(f"{x:g}", (0, 0), fontsize=7, xytext=(4, 3), textcoords="offset points")
                            for x in wd]
         ax.legend(loc="lower left", fontsize=6, ncol=3)
+        self._animate(*self.loop_line.lines, self.dots, *self.dot_labels)
         buttons = widgets.HBox([self.kind, self.add, self.remove, self.undo, self.export])
         params = widgets.HBox([self.selected, self._slots], layout=widgets.Layout(flex_flow="row wrap"))
         self._refresh_list(len(self.elements) - 1)
@@ -249,7 +250,7 @@ class LoopShaper(Widget):
         self.selected.options = opts  # resets the selection: restore it
         self.selected.value = i
         self._quiet = False
-        self.update()
+        self._changed(source)
 
     # ---- the loop --------------------------------------------------------------------------
     @property
