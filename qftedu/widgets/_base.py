@@ -86,6 +86,21 @@ def _diff_image(canvas):
     return png(output.view(dtype=np.uint8).reshape((*output.shape, 4)))
 
 
+def nice_ceil(x: float) -> float:
+    """The smallest of 1, 1.5, 2, 3, 5, 7.5 × 10ⁿ at or above x > 0: axis limits that move in
+    steps, so that a drag redraws only the changing artists most of the time (see Widget)."""
+    e = 10.0 ** np.floor(np.log10(x))
+    return float(next(m * e for m in (1.0, 1.5, 2.0, 3.0, 5.0, 7.5, 10.0) if m * e >= x * (1 - 1e-12)))
+
+
+def nice_limits(lo: float, hi: float, pad: float = 0.15, min_span: float = 1e-12):
+    """Limits around [lo, hi] with ``pad`` of its width (at least ``min_span``) each side, rounded
+    out to multiples of a :func:`nice_ceil` step of a sixth of the padded width."""
+    span = max(hi - lo, min_span)
+    q = nice_ceil((1 + 2 * pad) * span / 6.0)
+    return float(np.floor((lo - pad * span) / q) * q), float(np.ceil((hi + pad * span) / q) * q)
+
+
 @contextmanager
 def _sized_canvas(figsize):
     """Within this context, an ipympl canvas is created with the size of a ``figsize`` (inches)
@@ -117,7 +132,8 @@ class Widget:
         with plt.ioff(), _sized_canvas(figsize):
             fig, axes = plt.subplot_mosaic(mosaic, figsize=figsize)
         canvas = fig.canvas
-        self._dynamic, self._background, self._last_update, self._timer = [], None, -1e9, None
+        self._dynamic, self._background, self._static = [], None, None
+        self._last_update, self._timer = -1e9, None
         if isinstance(canvas, widgets.DOMWidget):
             canvas.header_visible = False
             canvas.toolbar_position = "left"
@@ -141,11 +157,24 @@ class Widget:
                 a.set_animated(True)
 
     def _on_full_draw(self, event):
-        """After every full draw: keep the image of the static figure, then draw the changing
-        artists on it (a full draw leaves animated artists out)."""
+        """After every full draw: keep the image of the static figure (and what it showed), then
+        draw the changing artists on it (a full draw leaves animated artists out)."""
         self._background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
+        self._static = self._static_state()
         for a in self._dynamic:
             self.fig.draw_artist(a)
+
+    def _static_state(self):
+        """What the cached background shows besides artists' data: every axes' limits, place,
+        titles and labels, and which artists it holds (an artist added or removed, such as new
+        contours, changes it); animated artists left out."""
+        state = [self.fig.get_size_inches().tolist(), self.fig.dpi]
+        for ax in self.fig.axes:
+            texts = [ax.title, ax._left_title, ax._right_title, ax.xaxis.label, ax.yaxis.label]
+            state += [ax.get_xlim(), ax.get_ylim(), ax.get_position().bounds,
+                      [t.get_text() for t in texts if not t.get_animated()],
+                      [id(a) for a in ax.get_children() if not a.get_animated()]]
+        return state
 
     def _finish(self, controls, watch=None):
         """Lay out ``controls`` (a list of widgets), the readout and the figure; every control in
@@ -206,15 +235,17 @@ class Widget:
             self.readout.value = f"<b>{html.escape(f'{type(err).__name__}: {err}')}</b>"
 
     def _redraw(self, full: bool = False):
-        """Show the figure's changes: the changing artists over the cached background (blitting,
-        a frame sent at once), or a full draw when ``full``, before the first full draw, or
-        without ipympl."""
+        """Show the figure's changes: the changing artists over the cached background (blitting),
+        or, when ``full`` or anything else changed (:meth:`_static_state`), the whole figure; in
+        both cases the frame is sent at once. Before the browser drew the figure once, and without
+        ipympl, a full draw when the canvas is next idle."""
         canvas = self.fig.canvas
-        if full or not self._blits or self._background is None or not self._dynamic:
-            self._background = None if self._blits else self._background   # stale until redrawn
+        if not self._blits or self._background is None or not self._dynamic:
             canvas.draw_idle()
-            return
-        canvas.restore_region(self._background)
-        for a in self._dynamic:
-            self.fig.draw_artist(a)
-        canvas.blit(self.fig.bbox)
+        elif full or self._static_state() != self._static:
+            canvas.draw()          # renders, keeps the new background (_on_full_draw) and sends
+        else:
+            canvas.restore_region(self._background)
+            for a in self._dynamic:
+                self.fig.draw_artist(a)
+            canvas.blit(self.fig.bbox)

@@ -106,6 +106,8 @@ class BoundExplorer(Widget):
         axs.set_xlabel("|L0| along this phase (dB)")
         axs.set_xlim(*MAG_RANGE)
         self.ax_scan = axs
+        self._animate(*self.above_line.lines, *self.below_line.lines, self.cut_line, self.edge_dots, self.tpl_dots,
+                      self.nominal_dot, self.scan_line, self.limit_line, self.scan_dot, self.scan_bad, axs.title)
         self._finish([self.frequency, self.spec, self.phase, self.mag])
 
     # ---- helpers ------------------------------------------------------------------------------

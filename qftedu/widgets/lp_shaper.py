@@ -197,6 +197,9 @@ class LPShaper(Widget):
         an.set(xlim=(-360, -60), ylim=(-60, 70), xlabel="phase (deg)", ylabel="magnitude (dB)",
                title="nominal loop and the selected bound")
         an.legend(loc="lower left", fontsize=7)
+        self._animate(self.gain_line, self.fit_line, self.freq_line, self.window_patch, self.request_patch,
+                      self.bound_above, self.bound_below, self.floor_lines, self.ceiling_lines, self.loop_line,
+                      self.fit_loop, self.dots, self.selected_dot)
         self._finish([widgets.HBox([self.frequency, self.centre, self.recentre, self.reset, self.realise_button]),
                       widgets.HBox([self.half, self.corner, self.weight, self.zoom])],
                      watch=[self.half, self.corner, self.weight, self.zoom])

@@ -54,6 +54,9 @@ class NicholsExplorer(Widget):
         self.peak_contour = plotting.NicholsLine(ax_n, nan, nan, color="C1", lw=1, ls=":", label="Mp contour")
         self.peak_dot = plotting.NicholsLine(ax_n, nan, nan, color="C1", marker="o", ls="none")
         ax_n.legend(loc="upper left", fontsize=8)
+        self._animate(self.m_circle_line, self.n_circle_line, self.nyquist_line,
+                      *(line for c in (self.m_contour, self.n_contour, self.loop_line, self.peak_contour, self.peak_dot)
+                        for line in c.lines))
         self._finish([self.M_db, self.N_deg, self.gain])
 
     @property

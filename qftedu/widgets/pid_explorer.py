@@ -192,6 +192,7 @@ class PIDExplorer(Widget):
         ax2.set_title("nominal loop K·P0; dots: design frequencies,\nsmall dots: margin-only frequencies (red: violated)",
                       fontsize=9)
         self.fig.canvas.mpl_connect("button_press_event", self._on_click)
+        self._animate(self.point, *self.loop_line.lines, self.extra_dots, self.dots, *self.dot_labels)
         self._finish([self.kd, self.kp, self.ki, self.show_group, self.go_to],
                      watch=[self.kd, self.kp, self.ki, self.show_group])
 
@@ -321,6 +322,7 @@ class PIDExplorer(Widget):
         if self._hold:
             return
         kp, ki, kd = self.kp.value, self.ki.value, self.kd.value
+        plane = self._grid_kd != kd or self._shown != self.show_group.value   # the shaded plane changes
         if self._grid_kd != kd:
             self._compute_grid(kd)
         if self._shown != self.show_group.value:
@@ -356,7 +358,7 @@ class PIDExplorer(Widget):
                                                 [[0.85, 0.15, 0.15, 1]]))
         self.point.set_markeredgecolor("tab:green" if self.feasible else "tab:red")
         self.readout.value = self._readout(kp, ki, kd)
-        self._redraw()
+        self._redraw(full=plane)
 
     def _readout(self, kp, ki, kd):
         kd0 = self.optimum["kd"]

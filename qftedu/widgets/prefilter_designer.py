@@ -104,6 +104,7 @@ class PrefilterDesigner(Widget):
         ax2.set_title("closed loop of the family with F")
         ax2.grid(True, which="both", alpha=0.3)
         ax2.legend(loc="lower left", fontsize=8)
+        self._animate(self.f_line, self.out_dots, self.ft_max, self.ft_min)
         self._finish([self.order, self.wn, self.zeta, self.fit_button],
                      watch=[self.order, self.wn, self.zeta])
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from .. import nichols, plotting, stability
 from ..systems import as_siso, closed_loop_poles, default_frequencies, frequency_response
-from ._base import Widget
+from ._base import Widget, nice_ceil
 
 __all__ = ["StabilityExplorer", "PRESETS"]
 
@@ -74,6 +74,8 @@ class StabilityExplorer(Widget):
         self.ax_s = ax_s
         self.preset.observe(lambda change: self._new_preset(), names="value")
         self._new_preset(update=False)
+        self._animate(self.nq_pos, self.nq_neg, *self.loop_line.lines, *self.arc_line.lines, self.plus, self.minus,
+                      self.ol_poles, self.cl_poles)
         self._finish([self.preset, self.gain])
 
     def _new_preset(self, update=True):
@@ -127,7 +129,7 @@ class StabilityExplorer(Widget):
         self.ol_poles.set_offsets(np.c_[ol.real, ol.imag])
         self.cl_poles.set_offsets(np.c_[self.poles.real, self.poles.imag])
         allp = np.concatenate([ol, self.poles])
-        lim = 1.2 * max(1.0, np.max(np.abs(allp)))
+        lim = nice_ceil(1.2 * max(1.0, np.max(np.abs(allp))))
         self.ax_s.set_xlim(-lim, lim)
         self.ax_s.set_ylim(-lim, lim)
         rows = "".join(

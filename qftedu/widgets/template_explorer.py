@@ -11,7 +11,7 @@ from .. import plotting
 from ..systems import phase_deg
 from ..cases import horowitz
 from ..uncertainty import Template, UncertainPlant
-from ._base import Widget
+from ._base import Widget, nice_limits
 
 __all__ = ["TemplateExplorer"]
 
@@ -113,6 +113,9 @@ class TemplateExplorer(Widget):
         self.hull_zoom, = ax.plot(nan, nan, color="C3", lw=1.5, label="convex hull")
         self.nominal_zoom, = ax.plot(nan, nan, "ko", ms=5, label="nominal", zorder=5)
         ax.legend(loc="best", fontsize=7)
+        self._animate(*self.nominal_line.lines, *self.design_outline.lines, *self.design_labels, self.points_chart,
+                      *self.hull_chart.lines, *self.nominal_dot.lines, self.points_zoom, self.hull_zoom,
+                      self.nominal_zoom)
         self._finish([*self.range_sliders.values(), self.frequency, self.points])
 
     # ---- helpers ----------------------------------------------------------------------------
@@ -201,9 +204,8 @@ class TemplateExplorer(Widget):
         self.points_zoom.set_offsets(np.c_[x, y])
         self.hull_zoom.set_data(hx, hy)
         self.nominal_zoom.set_data([x[0]], [y[0]])
-        xs, ys = max(np.ptp(x), 1.0), max(np.ptp(y), 1.0)
-        self.ax_zoom.set_xlim(x.min() - 0.15 * xs, x.max() + 0.15 * xs)
-        self.ax_zoom.set_ylim(y.min() - 0.15 * ys, y.max() + 0.15 * ys)
+        self.ax_zoom.set_xlim(*nice_limits(x.min(), x.max(), min_span=1.0))   # degrees
+        self.ax_zoom.set_ylim(*nice_limits(y.min(), y.max(), min_span=1.0))   # dB
 
         self.phase_spread_deg = float(np.ptp(x))
         self.mag_spread_db = float(np.ptp(y))
