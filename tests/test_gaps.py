@@ -236,18 +236,21 @@ def _folded(k1, decades, centre, lag_deg, w, a):
 @given(k1=st.floats(0.1, 10.0), decades=st.floats(0.5, 1.5), centre=st.floats(0.3, 0.7),
        lag_deg=st.floats(60.0, 200.0), w=st.floats(1e-2, 1e2), a_rel=st.floats(0.1, 10.0),
        kind=st.sampled_from(["margin", "sensitivity"]), spec=st.floats(1.2, 2.5),
-       method=st.sampled_from(["edges", "grid", "random"]), n=st.integers(3, 5))
+       method=st.sampled_from(["edges", "grid", "random"]), n=st.integers(3, 5),
+       start=st.floats(-360.0, 0.0), step=st.sampled_from([2.0, 5.0, 7.5]))
 @counted
-def test_kept_gaps_of_folded_families_hold(k1, decades, centre, lag_deg, w, a_rel, kind, spec, method, n):
-    """On random folded families (real gaps, over four decades of frequency), every |L0| inside a
-    gap that the refined margin or sensitivity bound keeps meets the spec for a dense brute-force
-    family, 0.01 dB inside its edges; and no gap is left unconfirmed."""
+def test_kept_gaps_of_folded_families_hold(k1, decades, centre, lag_deg, w, a_rel, kind, spec, method, n,
+                                           start, step):
+    """On random folded families (real gaps, over four decades of frequency) and phase grids,
+    every |L0| inside a gap that the refined margin or sensitivity bound keeps meets the spec for
+    a dense brute-force family, 0.01 dB inside its edges; and no gap is left unconfirmed."""
     plant = _folded(k1, decades, centre, lag_deg, w, a_rel * w)
     tpl = plant.template([w], method, n=n if method != "random" else 4 * n)
+    phases = start + np.arange(0.0, 360.0, step)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GapWarning)
-        b = getattr(bounds, kind)(tpl, spec, confirm_gaps=True)
-    assert not b.gap_check.unconfirmed
+        b = getattr(bounds, kind)(tpl, spec, phases=phases, confirm_gaps=True)
+    assert not getattr(b, "gap_check", GapCheck()).unconfirmed     # (no gap_check: no gap to confirm)
     P = plant.response([w], _dense(plant, 100, 4000, 30))[0]
     p0 = tpl.nominal_values[0]
     for ph, a, c in zip(*gaps_at(b, 0)):
