@@ -245,12 +245,8 @@ class LoopShaper(Widget):
             self.sliders[k][0 if scale == "log" else 1].value = _to_slider(scale, lo, hi, value)
         else:
             self.texts[k].value = float(value)
-        opts = list(self.selected.options)
-        opts[i] = (f"{i + 1}: {new}", i)
-        self.selected.options = opts  # resets the selection: restore it
-        self.selected.value = i
         self._quiet = False
-        self._changed(source)
+        self._changed(source)       # the element list's labels follow in update()
 
     # ---- the loop --------------------------------------------------------------------------
     @property
@@ -258,7 +254,19 @@ class LoopShaper(Widget):
         """The controller as a control.TransferFunction."""
         return shaping.controller(self.elements)
 
+    def _relabel(self):
+        """The element list's labels, if an element changed (once an update, not once a pointer
+        move: a new list of options is the costliest message a drag sends)."""
+        labels = [(f"{i + 1}: {e}", i) for i, e in enumerate(self.elements)]
+        if list(self.selected.options) != labels and len(labels) == len(self.selected.options):
+            i = self.selected.value
+            self._quiet = True
+            self.selected.options = labels      # resets the selection: restore it
+            self.selected.value = i
+            self._quiet = False
+
     def update(self):
+        self._relabel()
         wd = self.problem.frequencies
         K = self.K
         L = K * self.problem.nominal
