@@ -132,7 +132,7 @@ class Widget:
         with plt.ioff(), _sized_canvas(figsize):
             fig, axes = plt.subplot_mosaic(mosaic, figsize=figsize)
         canvas = fig.canvas
-        self._dynamic, self._background, self._static = [], None, None
+        self._dynamic, self._layer, self._background, self._static = [], [], None, None
         self._last_update, self._timer = -1e9, None
         if isinstance(canvas, widgets.DOMWidget):
             canvas.header_visible = False
@@ -150,18 +150,41 @@ class Widget:
 
     def _animate(self, *artists):
         """Name artists that :meth:`update` changes: on an ipympl canvas they are drawn over a
-        cached image of the rest of the figure."""
+        cached image of the rest of the figure (see :meth:`_restack`)."""
         self._dynamic += artists
-        if self._blits:
-            for a in artists:
-                a.set_animated(True)
+
+    def _restack(self):
+        """The artists drawn at every frame (``self._layer``, in matplotlib's drawing order): the
+        changing ones and every artist of their axes drawn after the first of them (a legend,
+        markers, labels, the axes' frames above a curve), so that each frame stacks them as a whole
+        draw does; tick marks and labels excepted (drawn under curves, unless a changing artist
+        lies below them). The layer is animated: the cached background holds the rest."""
+        if not self._blits:
+            return
+        dynamic = {id(a) for a in self._dynamic}
+        for a in self._layer:
+            a.set_animated(False)
+        layer = []
+        for ax in sorted(self.fig.axes, key=lambda a: a.get_zorder()):
+            order = sorted((a for a in ax.get_children() if a is not ax.patch), key=lambda a: a.get_zorder())
+            first = next((k for k, a in enumerate(order) if id(a) in dynamic), None)
+            if first is None:
+                continue
+            ticks = {id(ax.xaxis), id(ax.yaxis)}
+            layer += [a for a in order[first:] if id(a) not in ticks]
+        for a in layer:
+            a.set_animated(True)
+        self._layer = layer
 
     def _on_full_draw(self, event):
         """After every full draw: keep the image of the static figure (and what it showed), then
-        draw the changing artists on it (a full draw leaves animated artists out)."""
+        draw the changing artists on it (a full draw leaves animated artists out). Not for a
+        ``savefig``, which draws animated artists itself, on a renderer of its own."""
+        if self.fig.canvas.is_saving():
+            return
         self._background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
         self._static = self._static_state()
-        for a in self._dynamic:
+        for a in self._layer:
             self.fig.draw_artist(a)
 
     def _static_state(self):
@@ -190,6 +213,7 @@ class Widget:
             if hasattr(c, "value"):
                 c.observe(lambda change: self._changed(change["owner"]), names="value")
         self.fig.tight_layout()
+        self._restack()
         self.update()
 
     def show(self):
@@ -243,9 +267,10 @@ class Widget:
         if not self._blits or self._background is None or not self._dynamic:
             canvas.draw_idle()
         elif full or self._static_state() != self._static:
+            self._restack()        # (artists may have come or gone)
             canvas.draw()          # renders, keeps the new background (_on_full_draw) and sends
         else:
             canvas.restore_region(self._background)
-            for a in self._dynamic:
+            for a in self._layer:
                 self.fig.draw_artist(a)
             canvas.blit(self.fig.bbox)

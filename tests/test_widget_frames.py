@@ -1,0 +1,152 @@
+"""How widgets draw on an ipympl canvas (qftedu.widgets._base): blitting the changing artists over
+a cached background, the frames' PNG encoding, and the coalescing of a drag's updates.
+
+Truth: the same figure drawn whole by matplotlib (a frame built by blitting must show exactly the
+picture a full draw of the same state shows), Pillow's PNG decoder, matplotlib's own frame
+encoder, and counting the updates."""
+import asyncio
+import io
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from PIL import Image
+
+from qftedu.widgets import _base
+from qftedu.widgets import (BoundExplorer, LoopShaper, LPShaper, NicholsExplorer, PIDExplorer, PrefilterDesigner,
+                             StabilityExplorer, TemplateExplorer)
+
+
+def decode(data: bytes) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(data)).convert("RGBA"))
+
+
+@pytest.fixture
+def ipympl():
+    """The ipympl backend for this test (a canvas that is a widget, without a browser)."""
+    before = plt.get_backend()
+    plt.switch_backend("module://ipympl.backend_nbagg")
+    try:
+        yield
+    finally:
+        plt.close("all")
+        plt.switch_backend(before)
+
+
+class Screen:
+    """What a browser would show: ipympl's frames composed as its front end does ('full' frames
+    replace the picture, 'diff' frames draw their non-transparent pixels over it)."""
+
+    def __init__(self, widget):
+        self.canvas = widget.fig.canvas
+        self.image = None
+        self.frames = 0
+        self.canvas.send_binary = self._receive
+
+    def _receive(self, data):
+        frame = decode(bytes(data))
+        self.frames += 1
+        if self.canvas._current_image_mode == "full" or self.image is None:
+            self.image = frame.copy()
+        else:
+            drawn = frame[..., 3] > 0
+            self.image[drawn] = frame[drawn]
+
+
+def whole(widget) -> np.ndarray:
+    """The widget's figure drawn whole from its present state (animated artists included)."""
+    buf = io.BytesIO()
+    widget.fig.savefig(buf, format="png", dpi=widget.fig.dpi)
+    return decode(buf.getvalue())
+
+
+@given(h=st.integers(1, 40), w=st.integers(1, 40), seed=st.integers(0, 2 ** 16))
+@settings(max_examples=50, deadline=None)
+def test_png_is_read_back_exactly(h, w, seed):
+    rgba = np.random.default_rng(seed).integers(0, 256, (h, w, 4), dtype=np.uint8)
+    assert np.array_equal(decode(_base.png(rgba)), rgba)
+
+
+def test_frames_equal_matplotlibs_own():
+    """The frame encoder shows the pixels matplotlib's web backend sends, full and diff."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.backends.backend_webagg_core import FigureCanvasWebAggCore
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(3, 2))
+    canvas = FigureCanvasWebAggCore(fig)
+    ax = fig.subplots()
+    line, = ax.plot([0, 1], [0, 1])
+    mine = []
+    for step in range(3):
+        line.set_ydata([0, step])
+        FigureCanvasAgg.draw(canvas)          # the render alone (no web socket to send to)
+        canvas._png_is_old = True
+        state = (canvas._png_is_old, canvas._force_full, canvas._last_buff.copy())
+        theirs = FigureCanvasWebAggCore.get_diff_image(canvas)
+        mode = canvas._current_image_mode
+        canvas._png_is_old, canvas._force_full, canvas._last_buff = state
+        mine.append((decode(_base._diff_image(canvas)), decode(theirs), mode, canvas._current_image_mode))
+    for ours, theirs, m1, m2 in mine:
+        assert m1 == m2 and np.array_equal(ours, theirs)
+    assert [m for *_, m in mine] == ["full", "diff", "diff"]
+
+
+@pytest.mark.parametrize("make, drive", [
+    (LoopShaper, lambda w, k: setattr(w.sliders[0][0], "value", [3.0, 0.2, 40.0, 3.0][k])),
+    (NicholsExplorer, lambda w, k: setattr(w.gain, "value", [0.5, 2.0, 0.5, 5.0][k])),
+    (StabilityExplorer, lambda w, k: setattr(w.gain, "value", [0.2, 5.0, 50.0, 0.2][k] * w.gain.value)),
+    (TemplateExplorer, lambda w, k: setattr(w.frequency, "value", [0.5, 3.0, 30.0, 0.5][k])),
+    (BoundExplorer, lambda w, k: setattr(w.phase, "value", [-200.0, -150.0, -100.0, -200.0][k])),
+    (BoundExplorer, lambda w, k: setattr(w.spec, "value", ["margin", "tracking", "margin", "tracking"][k])),
+    (PIDExplorer, lambda w, k: setattr([w.kp, w.kp, w.kd, w.ki][k], "value", [1.5, 0.7, 1.3, 0.8][k] * [w.kp, w.kp, w.kd, w.ki][k].value)),
+    (PrefilterDesigner, lambda w, k: setattr(w.wn, "value", [2.0, 5.0, 3.0, 8.0][k])),
+    (LPShaper, lambda w, k: setattr(w.centre, "value", w.centre.value + [5.0, -10.0, 5.0, 2.0][k])),
+])
+def test_blitted_frames_show_what_a_full_draw_shows(ipympl, make, drive):
+    """After each change the browser's picture (the frames composed) is the figure drawn whole:
+    pixel for pixel. Blitting leaves nothing stale (limits, titles or artists that changed force a
+    full draw) and stacks the artists as a whole draw does (legends and markers over curves)."""
+    w = make()
+    screen = Screen(w)
+    w.fig.canvas.draw()                 # the browser's first draw
+    assert w._background is not None and screen.frames == 1
+    for k in range(4):
+        n = screen.frames
+        drive(w, k)
+        assert screen.frames == n + 1, "a change sends exactly one frame, at once"
+        truth = whole(w)
+        assert screen.image.shape == truth.shape
+        # (where two axes touch, a changing artist of the first is drawn after the second's tick
+        # labels: a few pixels may round one level apart; nothing more)
+        diff = np.abs(screen.image.astype(int) - truth.astype(int)).max(axis=-1)
+        assert diff.max() <= 2 and np.count_nonzero(diff) <= 50, \
+            f"change {k}: {np.count_nonzero(diff)} pixels differ from the whole figure, by up to {diff.max()}"
+
+
+def test_updates_from_the_browser_are_coalesced(ipympl):
+    """A burst of values from the browser within FRAME_PERIOD: the first updates at once, the rest
+    in one update FRAME_PERIOD later, which shows the last value; values set by code update at once."""
+    w = NicholsExplorer()
+    calls = []
+    update = w.update
+    w.update = lambda: (calls.append(w.gain.value), update())[1]
+
+    async def drag():
+        for v in np.geomspace(0.5, 2.0, 12):
+            w.gain._property_lock = {"value": float(v)}      # as ipywidgets sets it for a browser value
+            try:
+                w.gain.value = float(v)
+            finally:
+                w.gain._property_lock = {}
+            await asyncio.sleep(0.001)
+        await asyncio.sleep(3 * _base.FRAME_PERIOD)
+
+    asyncio.run(drag())
+    assert 2 <= len(calls) <= 4 and calls[0] == pytest.approx(0.5) and calls[-1] == pytest.approx(2.0)
+    assert w.Mp is not None and "k = 2" in w.readout.value
+    calls.clear()
+    w.gain.value = 1.5                  # from code: at once
+    assert calls == [1.5]
