@@ -117,6 +117,10 @@ def test_blitted_frames_show_what_a_full_draw_shows(ipympl, make, drive):
         n = screen.frames
         drive(w, k)
         assert screen.frames == n + 1, "a change sends exactly one frame, at once"
+        # and leaves the figure unchanged for pyplot: IPython's post-execute hook (after every
+        # widget message) would otherwise ask the browser for a full draw, again and again
+        plt.draw_all()
+        assert screen.frames == n + 1 and not w.fig.stale
         truth = whole(w)
         assert screen.image.shape == truth.shape
         # (where two axes touch, a changing artist of the first is drawn after the second's tick

@@ -139,6 +139,8 @@ class Widget:
             canvas.toolbar_position = "left"
             canvas.resizable = False
             canvas.mpl_connect("draw_event", self._on_full_draw)
+            # the widget says when to draw (_redraw), not pyplot's draw_idle on every change
+            fig.stale_callback = None
             if hasattr(canvas, "get_diff_image") and hasattr(canvas, "_last_buff"):
                 canvas.get_diff_image = lambda: _diff_image(canvas)
         self.fig = fig
@@ -184,8 +186,16 @@ class Widget:
             return
         self._background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
         self._static = self._static_state()
+        self._draw_layer()
+
+    def _draw_layer(self):
+        """Draw the layer over the background. Drawing a legend marks its parts, and so the figure,
+        as changed; the figure is then marked unchanged again, or IPython's post-execute hook
+        (run after every widget message) would ask the browser for a full draw, whose layer would
+        ask again, for ever."""
         for a in self._layer:
             self.fig.draw_artist(a)
+        self.fig.stale = False
 
     def _static_state(self):
         """What the cached background shows besides artists' data: every axes' limits, place,
@@ -266,11 +276,11 @@ class Widget:
         canvas = self.fig.canvas
         if not self._blits or self._background is None or not self._dynamic:
             canvas.draw_idle()
-        elif full or self._static_state() != self._static:
+        elif full or self.fig.stale or self._static_state() != self._static:
+            # (a change of an artist outside the layer marks the figure stale; animated ones do not)
             self._restack()        # (artists may have come or gone)
             canvas.draw()          # renders, keeps the new background (_on_full_draw) and sends
         else:
             canvas.restore_region(self._background)
-            for a in self._layer:
-                self.fig.draw_artist(a)
+            self._draw_layer()
             canvas.blit(self.fig.bbox)

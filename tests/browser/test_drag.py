@@ -61,6 +61,11 @@ def test_every_drag_moves_handle_box_list_readout_and_figure_together(shaper, sh
             if exponent != before:
                 assert len(drag.clocks(page)[1]) > frames, f"drag {n} moved k to {k:g} but the figure did not change"
             before = exponent
+        # at rest, the figure is not redrawn (no loop of draws between kernel and browser)
+        drag.quiet(page, 0.5)
+        frames = len(drag.clocks(page)[1])
+        page.wait_for_timeout(2000)
+        assert len(drag.clocks(page)[1]) == frames, "the figure keeps being redrawn at rest"
         page.screenshot(path=shots / "drag-loop-shaper.png", full_page=True)
     except Exception:
         page.screenshot(path=shots / "drag-loop-shaper-failed.png", full_page=True)
