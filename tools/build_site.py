@@ -8,7 +8,9 @@ build. Exercises are released first (solutions stubbed, hidden tests removed); t
 test cells are shown, not run, so that a reader sees the questions without a wall of
 NotImplementedError.
 
-Usage: python tools/build_site.py [--out site]
+Usage: python tools/build_site.py [--out site] [--pages chapters/02 exercises/06 ...]
+(``--pages``: build only the pages whose name, ``chapters/NN-slug`` or ``exercises/NN-slug``,
+starts with one of the given prefixes, and the index; the default is every page.)
 """
 from __future__ import annotations
 
@@ -84,7 +86,18 @@ def _local_mathjax(out: Path):
     return "mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full,Safe"   # the configs that package ships
 
 
-def build(out: Path) -> list:
+def select(names: list, patterns=None) -> list:
+    """The page names (``chapters/NN-slug``, ``exercises/NN-slug``) that start with one of
+    ``patterns`` (all of them when ``patterns`` is None); a pattern matching no page is an error."""
+    if patterns is None:
+        return list(names)
+    unmatched = [p for p in patterns if not any(n.startswith(p) for n in names)]
+    if unmatched:
+        raise SystemExit(f"--pages: no page matches {unmatched}; the pages are {names}")
+    return [n for n in names if any(n.startswith(p) for p in patterns)]
+
+
+def build(out: Path, patterns=None) -> list:
     os.environ["QFTEDU_BACKEND"] = "inline"     # figures as embedded PNGs
     os.environ.setdefault("MPLBACKEND", "Agg")
     from qftedu import grading
@@ -102,9 +115,12 @@ def build(out: Path) -> list:
         return ex
 
     exporter = exporter_for(1)
-    chapters = sorted((ROOT / "chapters").glob("[0-9][0-9]-*.ipynb"))
+    sources = sorted((ROOT / "chapters").glob("[0-9][0-9]-*.ipynb")) + sorted((ROOT / "exercises").glob("[0-9][0-9]-*.ipynb"))
+    chosen = set(select([f"{p.parent.name}/{p.stem}" for p in sources], patterns))
+    sources = [p for p in sources if f"{p.parent.name}/{p.stem}" in chosen]
+    chapters = [p for p in sources if p.parent.name == "chapters"]
     with tempfile.TemporaryDirectory() as tmp:
-        released = grading.release(sorted((ROOT / "exercises").glob("[0-9][0-9]-*.ipynb")), tmp)
+        released = grading.release([p for p in sources if p.parent.name == "exercises"], tmp)
         pages = [("chapters", p, p) for p in chapters] + [("exercises", p, ROOT / "exercises" / p.name) for p in released]
         written = []
         titles = {}
@@ -149,9 +165,11 @@ def build(out: Path) -> list:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default=str(ROOT / "site"))
+    ap.add_argument("--pages", nargs="+", metavar="PREFIX",
+                    help="build only these pages (and the index): chapters/02, exercises/06-manual, ...")
     a = ap.parse_args(argv)
     out = Path(a.out)
-    pages = build(out)
+    pages = build(out, a.pages)
     print(f"wrote {len(pages)} pages to {out}; serve with: python -m http.server -d {out} 8000")
 
 
