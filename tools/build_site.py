@@ -26,6 +26,7 @@ from pathlib import Path
 import nbformat
 from nbclient import NotebookClient
 from nbconvert import HTMLExporter
+from traitlets.config import Config
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -53,16 +54,27 @@ def _title(nb, fallback):
     return fallback
 
 
-def _execute(nb, path: Path, skip=lambda cell: False):
-    """Execute ``nb`` (cells for which ``skip`` is true are shown, not run). Raises on any error."""
+def _client(nb, home: Path, sockets: Path) -> NotebookClient:
+    """A client that runs ``nb`` in ``home`` on a fresh kernel: IPC transport through sockets in
+    the directory ``sockets`` (on this machine only, so the kernel has no reason to warn that
+    its TCP traffic is unencrypted; an absolute path, as the kernel runs in ``home``)."""
+    config = Config()
+    config.KernelManager.transport = "ipc"
+    config.KernelManager.ip = str(sockets.resolve() / "kernel")
+    return NotebookClient(nb, timeout=900, kernel_name="python3", allow_errors=False, config=config,
+                          resources={"metadata": {"path": str(home)}})
+
+
+def _execute(nb, path: Path, sockets: Path, skip=lambda cell: False):
+    """Execute ``nb`` (cells for which ``skip`` is true are shown, not run; the kernel's sockets
+    in ``sockets``). Raises on any error."""
     run = nbformat.reads(nbformat.writes(nb), as_version=4)
     skipped = []
     for i, cell in enumerate(run.cells):
         if cell.cell_type == "code" and skip(cell):
             skipped.append((i, cell.source))
             cell.source = ""
-    NotebookClient(run, timeout=900, kernel_name="python3", allow_errors=False,
-                   resources={"metadata": {"path": str(path.parent)}}).execute()
+    _client(run, path.parent, sockets).execute()
     for i, src in skipped:
         run.cells[i].source = src
         run.cells[i].outputs, run.cells[i].execution_count = [], None
@@ -136,9 +148,9 @@ def build(out: Path, patterns=None) -> list:
                 t0 = time.perf_counter()
                 if kind == "exercises":
                     graded = lambda c: bool(c.metadata.get("nbgrader", {}).get("solution") or c.metadata.get("nbgrader", {}).get("grade"))
-                    run = _execute(nb, home, skip=graded)
+                    run = _execute(nb, home, Path(tmp), skip=graded)
                 else:
-                    run = _execute(nb, home)
+                    run = _execute(nb, home, Path(tmp))
                 prev = (f"{keys[i - 1][1]}.html", titles[keys[i - 1]]) if i else None
                 nxt = (f"{keys[i + 1][1]}.html", titles[keys[i + 1]]) if i + 1 < len(keys) else None
                 nav = _nav(prev, "../index.html", nxt)
