@@ -3,8 +3,10 @@ executed from a fresh kernel, with figures embedded, rendered to ``site/`` by nb
 index page (the chapter map) and previous / index / next links on every page.
 
 Offline: nbconvert's own template and styles, and a local copy of MathJax in ``site/mathjax``;
-nothing is downloaded, to build or to read. A page whose execution raises, or that would show a traceback, fails the
-build. Exercises are released first (solutions stubbed, hidden tests removed); their answer and
+nothing is downloaded, to build or to read. Each widget is shown as a still: its first figure,
+its readout and a note that it moves in JupyterLab (``tools/static_widgets.py``, loaded into every
+kernel). A page whose execution raises, that would show a traceback, or that keeps a live widget
+fails the build. Exercises are released first (solutions stubbed, hidden tests removed); their answer and
 test cells are shown, not run, so that a reader sees the questions without a wall of
 NotImplementedError.
 
@@ -30,6 +32,8 @@ from traitlets.config import Config
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+STATIC_WIDGETS = ROOT / "tools" / "static_widgets.py"
+WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
 
 
 def _links_to_html(text: str) -> str:
@@ -57,12 +61,26 @@ def _title(nb, fallback):
 def _client(nb, home: Path, sockets: Path) -> NotebookClient:
     """A client that runs ``nb`` in ``home`` on a fresh kernel: IPC transport through sockets in
     the directory ``sockets`` (on this machine only, so the kernel has no reason to warn that
-    its TCP traffic is unencrypted; an absolute path, as the kernel runs in ``home``)."""
+    its TCP traffic is unencrypted; an absolute path, as the kernel runs in ``home``), ipywidgets
+    shown as stills (:mod:`static_widgets`), no widget state kept (the page has no widget manager)."""
     config = Config()
     config.KernelManager.transport = "ipc"
     config.KernelManager.ip = str(sockets.resolve() / "kernel")
-    return NotebookClient(nb, timeout=900, kernel_name="python3", allow_errors=False, config=config,
+    install = f"__import__('runpy').run_path({str(STATIC_WIDGETS)!r})['install']()"
+    return NotebookClient(nb, timeout=900, kernel_name="python3", allow_errors=False, store_widget_state=False,
+                          config=config, extra_arguments=[f"--IPKernelApp.exec_lines={install}"],
                           resources={"metadata": {"path": str(home)}})
+
+
+def check_outputs(nb, name: str) -> None:
+    """Raise if a cell of the executed ``nb`` shows a traceback or keeps a live widget (which a
+    static page cannot draw)."""
+    for i, cell in enumerate(nb.cells):
+        for out in cell.get("outputs", []):
+            if out.get("output_type") == "error" or "Traceback (most recent call last)" in str(out.get("text", "")):
+                raise RuntimeError(f"{name}: cell {i} shows a traceback")
+            if WIDGET_VIEW in out.get("data", {}):
+                raise RuntimeError(f"{name}: cell {i} shows a live widget, which the static page cannot draw")
 
 
 def _execute(nb, path: Path, sockets: Path, skip=lambda cell: False):
@@ -78,10 +96,7 @@ def _execute(nb, path: Path, sockets: Path, skip=lambda cell: False):
     for i, src in skipped:
         run.cells[i].source = src
         run.cells[i].outputs, run.cells[i].execution_count = [], None
-    for cell in run.cells:
-        for out in cell.get("outputs", []):
-            if out.get("output_type") == "error" or "Traceback (most recent call last)" in str(out.get("text", "")):
-                raise RuntimeError(f"{path.name}: a cell shows a traceback")
+    check_outputs(run, f"{path.parent.name}/{path.name}")
     return run
 
 
