@@ -1,13 +1,15 @@
 """Build the course as a static site (``make html``): every chapter and the released exercises
 executed from a fresh kernel, with figures embedded, rendered to ``site/`` by nbconvert, with an
-index page (the chapter map) and previous / index / next links on every page.
+index page (the chapter map), the course's table of contents beside every page and previous /
+index / next links above and below it.
 
-Offline: nbconvert's own template and styles, and a local copy of MathJax in ``site/mathjax``;
-nothing is downloaded, to build or to read. Each widget is shown as a still: its first figure,
-its readout and a note that it moves in JupyterLab (``tools/static_widgets.py``, loaded into every
-kernel). A page whose execution raises, that would show a traceback, or that keeps a live widget
-fails the build. Exercises are released first (solutions stubbed, hidden tests removed); their answer and
-test cells are shown, not run, so that a reader sees the questions without a wall of
+Offline: nbconvert's lab template and styles (``tools/site_templates/qftedu``: no require.js, no
+widget manager), and a local copy of MathJax in ``site/mathjax``; nothing is downloaded, to build
+or to read. Each widget is shown as a still: its first figure, its readout and a note that it
+moves in JupyterLab (``tools/static_widgets.py``, loaded into every kernel). A page whose
+execution raises, that would show a traceback, or that keeps a live widget fails the build.
+Exercises are released first (solutions stubbed, hidden tests removed); their answer and test
+cells are shown, not run, so that a reader sees the questions without a wall of
 NotImplementedError.
 
 Usage: python tools/build_site.py [--out site] [--pages chapters/02 exercises/06 ...]
@@ -17,12 +19,14 @@ starts with one of the given prefixes, and the index; the default is every page.
 from __future__ import annotations
 
 import argparse
+import html
 import os
 import re
 import shutil
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import nbformat
@@ -32,21 +36,35 @@ from traitlets.config import Config
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+TEMPLATES = ROOT / "tools" / "site_templates"
 STATIC_WIDGETS = ROOT / "tools" / "static_widgets.py"
 WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
+KINDS = {"chapters": "Chapters", "exercises": "Exercises"}
+
+
+@dataclass
+class Page:
+    """One page of the site: ``name`` is ``chapters/NN-slug`` or ``exercises/NN-slug`` (its
+    address without ``.html``); ``source`` the notebook to execute, in ``home`` (the directory
+    it runs in)."""
+
+    name: str
+    title: str
+    source: Path
+    home: Path
+
+    @property
+    def kind(self) -> str:
+        return self.name.split("/")[0]
+
+    @property
+    def href(self) -> str:
+        return f"{self.name}.html"
 
 
 def _links_to_html(text: str) -> str:
     """Markdown links to notebooks → links to their pages."""
     return re.sub(r"\(([^()\s]+?)\.ipynb(#[^()\s]*)?\)", lambda m: f"({m.group(1)}.html{m.group(2) or ''})", text)
-
-
-def _nav(prev, up, nxt) -> str:
-    parts = []
-    parts.append(f"[← {prev[1]}]({prev[0]})" if prev else "")
-    parts.append(f"[course index]({up})")
-    parts.append(f"[{nxt[1]} →]({nxt[0]})" if nxt else "")
-    return " · ".join(p for p in parts if p)
 
 
 def _title(nb, fallback):
@@ -56,6 +74,33 @@ def _title(nb, fallback):
             if m:
                 return m.group(1).strip()
     return fallback
+
+
+def select(names: list, patterns=None) -> list:
+    """The page names (``chapters/NN-slug``, ``exercises/NN-slug``) that start with one of
+    ``patterns`` (all of them when ``patterns`` is None); a pattern matching no page is an error."""
+    if patterns is None:
+        return list(names)
+    unmatched = [p for p in patterns if not any(n.startswith(p) for n in names)]
+    if unmatched:
+        raise SystemExit(f"--pages: no page matches {unmatched}; the pages are {names}")
+    return [n for n in names if any(n.startswith(p) for p in patterns)]
+
+
+def collect(patterns, released_dir: Path) -> list:
+    """The pages to build, chapters first, in course order; the chosen exercises are released
+    (student versions) into ``released_dir`` and run from ``exercises/``."""
+    from qftedu import grading
+
+    sources = sorted((ROOT / "chapters").glob("[0-9][0-9]-*.ipynb")) + sorted((ROOT / "exercises").glob("[0-9][0-9]-*.ipynb"))
+    chosen = set(select([f"{p.parent.name}/{p.stem}" for p in sources], patterns))
+    sources = [p for p in sources if f"{p.parent.name}/{p.stem}" in chosen]
+    released = {p.stem: p for p in grading.release([p for p in sources if p.parent.name == "exercises"], released_dir)}
+    pages = []
+    for src in sources:
+        path = released[src.stem] if src.parent.name == "exercises" else src
+        pages.append(Page(f"{src.parent.name}/{src.stem}", _title(nbformat.read(path, as_version=4), src.stem), path, src.parent))
+    return pages
 
 
 def _client(nb, home: Path, sockets: Path) -> NotebookClient:
@@ -83,21 +128,60 @@ def check_outputs(nb, name: str) -> None:
                 raise RuntimeError(f"{name}: cell {i} shows a live widget, which the static page cannot draw")
 
 
-def _execute(nb, path: Path, sockets: Path, skip=lambda cell: False):
-    """Execute ``nb`` (cells for which ``skip`` is true are shown, not run; the kernel's sockets
-    in ``sockets``). Raises on any error."""
+def _execute(nb, home: Path, name: str, sockets: Path, skip=lambda cell: False):
+    """Execute ``nb`` in ``home`` (cells for which ``skip`` is true are shown, not run; the
+    kernel's sockets in ``sockets``). Raises on any error."""
     run = nbformat.reads(nbformat.writes(nb), as_version=4)
     skipped = []
     for i, cell in enumerate(run.cells):
         if cell.cell_type == "code" and skip(cell):
             skipped.append((i, cell.source))
             cell.source = ""
-    _client(run, path.parent, sockets).execute()
+    _client(run, home, sockets).execute()
     for i, src in skipped:
         run.cells[i].source = src
         run.cells[i].outputs, run.cells[i].execution_count = [], None
-    check_outputs(run, f"{path.parent.name}/{path.name}")
+    check_outputs(run, name)
     return run
+
+
+def _graded(cell) -> bool:
+    """An exercise's answer or test cell (nbgrader metadata): shown, not run."""
+    meta = cell.metadata.get("nbgrader", {})
+    return bool(meta.get("solution") or meta.get("grade"))
+
+
+def toc_html(pages: list, current: str | None, root: str) -> str:
+    """The course's table of contents: the index, then each kind of page (chapters, exercises)
+    as a list of titles, with the ``current`` page's link marked ``aria-current="page"``
+    (``current`` None: the index). ``root``: the path from the page to the site's root."""
+    def link(href, title, here, cls=""):
+        mark = ' aria-current="page"' if here else ""
+        return f'<a href="{root}{href}"{mark}{cls}>{html.escape(title)}</a>'
+
+    parts = ['<nav class="qftedu-toc" aria-label="Course contents">',
+             link("index.html", "qftedu — course index", current is None, ' class="qftedu-home"')]
+    for kind, heading in KINDS.items():
+        items = [f"<li>{link(p.href, p.title, p.name == current)}</li>" for p in pages if p.kind == kind]
+        if items:
+            parts += [f"<h2>{heading}</h2>", "<ol>", *items, "</ol>"]
+    return "\n".join(parts + ["</nav>"])
+
+
+def nav_html(pages: list, current: str | None, root: str) -> str:
+    """Previous / course index / next links: the neighbours of ``current`` among the pages of its
+    kind (``current`` None, the index: the first chapter is next)."""
+    if current is None:
+        kin, i = [p for p in pages if p.kind == "chapters"], -1
+    else:
+        kin = [p for p in pages if p.kind == current.split("/")[0]]
+        i = [p.name for p in kin].index(current)
+    prev = kin[i - 1] if i > 0 else None
+    nxt = kin[i + 1] if i + 1 < len(kin) else None
+    cells = [f'<a rel="prev" href="{root}{prev.href}">← {html.escape(prev.title)}</a>' if prev else "<span></span>",
+             f'<a href="{root}index.html">course index</a>' if current is not None else "<span></span>",
+             f'<a rel="next" href="{root}{nxt.href}">{html.escape(nxt.title)} →</a>' if nxt else "<span></span>"]
+    return '<nav class="qftedu-pagenav" aria-label="Previous and next">' + "".join(cells) + "</nav>"
 
 
 def _local_mathjax(out: Path):
@@ -113,78 +197,44 @@ def _local_mathjax(out: Path):
     return "mathjax/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full,Safe"   # the configs that package ships
 
 
-def select(names: list, patterns=None) -> list:
-    """The page names (``chapters/NN-slug``, ``exercises/NN-slug``) that start with one of
-    ``patterns`` (all of them when ``patterns`` is None); a pattern matching no page is an error."""
-    if patterns is None:
-        return list(names)
-    unmatched = [p for p in patterns if not any(n.startswith(p) for n in names)]
-    if unmatched:
-        raise SystemExit(f"--pages: no page matches {unmatched}; the pages are {names}")
-    return [n for n in names if any(n.startswith(p) for p in patterns)]
+def render(nb, title: str, pages: list, current: str | None, mathjax) -> str:
+    """The HTML page of the executed notebook ``nb``: markdown links to notebooks turned into
+    links to pages, the table of contents and the previous / next links around it."""
+    root = "" if current is None else "../"
+    for cell in nb.cells:
+        if cell.cell_type == "markdown":
+            cell.source = _links_to_html(cell.source)
+    exporter = HTMLExporter(template_name="qftedu", extra_template_basedirs=[str(TEMPLATES)])
+    if mathjax:
+        exporter.mathjax_url = root + mathjax
+    chrome = {"toc": toc_html(pages, current, root), "nav": nav_html(pages, current, root)}
+    body, _ = exporter.from_notebook_node(nb, resources={"metadata": {"name": title}, "qftedu": chrome})
+    return body
 
 
 def build(out: Path, patterns=None) -> list:
+    """Build the site into ``out`` (emptied first): the pages chosen by ``patterns`` (see
+    :func:`select`) and the index. Returns the paths written."""
     os.environ["QFTEDU_BACKEND"] = "inline"     # figures as embedded PNGs
     os.environ.setdefault("MPLBACKEND", "Agg")
-    from qftedu import grading
-
     if out.exists():
         shutil.rmtree(out)
-    (out / "chapters").mkdir(parents=True)
-    (out / "exercises").mkdir(parents=True)
+    for kind in KINDS:
+        (out / kind).mkdir(parents=True)
     mathjax = _local_mathjax(out)
-
-    def exporter_for(depth):
-        ex = HTMLExporter(template_name="lab")
-        if mathjax:
-            ex.mathjax_url = "../" * depth + mathjax
-        return ex
-
-    exporter = exporter_for(1)
-    sources = sorted((ROOT / "chapters").glob("[0-9][0-9]-*.ipynb")) + sorted((ROOT / "exercises").glob("[0-9][0-9]-*.ipynb"))
-    chosen = set(select([f"{p.parent.name}/{p.stem}" for p in sources], patterns))
-    sources = [p for p in sources if f"{p.parent.name}/{p.stem}" in chosen]
-    chapters = [p for p in sources if p.parent.name == "chapters"]
+    written = []
     with tempfile.TemporaryDirectory() as tmp:
-        released = grading.release([p for p in sources if p.parent.name == "exercises"], tmp)
-        pages = [("chapters", p, p) for p in chapters] + [("exercises", p, ROOT / "exercises" / p.name) for p in released]
-        written = []
-        titles = {}
-        notebooks = {}
-        for kind, src, home in pages:
-            nb = nbformat.read(src, as_version=4)
-            titles[(kind, src.stem)] = _title(nb, src.stem)
-            notebooks[(kind, src.stem)] = (nb, home)
-        for kind in ("chapters", "exercises"):
-            keys = [k for k in notebooks if k[0] == kind]
-            for i, key in enumerate(keys):
-                nb, home = notebooks[key]
-                t0 = time.perf_counter()
-                if kind == "exercises":
-                    graded = lambda c: bool(c.metadata.get("nbgrader", {}).get("solution") or c.metadata.get("nbgrader", {}).get("grade"))
-                    run = _execute(nb, home, Path(tmp), skip=graded)
-                else:
-                    run = _execute(nb, home, Path(tmp))
-                prev = (f"{keys[i - 1][1]}.html", titles[keys[i - 1]]) if i else None
-                nxt = (f"{keys[i + 1][1]}.html", titles[keys[i + 1]]) if i + 1 < len(keys) else None
-                nav = _nav(prev, "../index.html", nxt)
-                for cell in run.cells:
-                    if cell.cell_type == "markdown":
-                        cell.source = _links_to_html(cell.source).replace("(../exercises/", "(../exercises/")
-                run.cells.insert(0, nbformat.v4.new_markdown_cell(nav))
-                run.cells.append(nbformat.v4.new_markdown_cell(nav))
-                body, _ = exporter.from_notebook_node(run, resources={"metadata": {"name": titles[key]}})
-                page = out / kind / f"{key[1]}.html"
-                page.write_text(body)
-                written.append(page)
-                print(f"{page.relative_to(out)}  ({time.perf_counter() - t0:.0f} s)", flush=True)
+        pages = collect(patterns, Path(tmp))
+        for page in pages:
+            t0 = time.perf_counter()
+            nb = nbformat.read(page.source, as_version=4)
+            run = _execute(nb, page.home, page.name, Path(tmp), skip=_graded if page.kind == "exercises" else lambda c: False)
+            path = out / page.href
+            path.write_text(render(run, page.title, pages, page.name, mathjax))
+            written.append(path)
+            print(f"{page.href}  ({time.perf_counter() - t0:.0f} s)", flush=True)
     index = nbformat.read(ROOT / "index.ipynb", as_version=4)
-    for cell in index.cells:
-        if cell.cell_type == "markdown":
-            cell.source = _links_to_html(cell.source)
-    body, _ = exporter_for(0).from_notebook_node(index, resources={"metadata": {"name": "qftedu"}})
-    (out / "index.html").write_text(body)
+    (out / "index.html").write_text(render(index, "qftedu", pages, None, mathjax))
     written.append(out / "index.html")
     return written
 
@@ -196,8 +246,10 @@ def main(argv=None):
                     help="build only these pages (and the index): chapters/02, exercises/06-manual, ...")
     a = ap.parse_args(argv)
     out = Path(a.out)
+    t0 = time.perf_counter()
     pages = build(out, a.pages)
-    print(f"wrote {len(pages)} pages to {out}; serve with: python -m http.server -d {out} 8000")
+    print(f"wrote {len(pages)} pages to {out} in {time.perf_counter() - t0:.0f} s; "
+          f"serve with: python3 -m http.server -d {out} 8000")
 
 
 if __name__ == "__main__":
