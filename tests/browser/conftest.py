@@ -1,6 +1,6 @@
 """Fixtures of the real-browser tests: Debian's Chromium driven by Playwright, the lecture demos
-under Voila, and chapters in JupyterLab, each server on 127.0.0.1 and stopped after the session
-(also when a test fails or is interrupted).
+under Voila, chapters in JupyterLab, and an offline Chromium for the static site; each server on
+127.0.0.1 and stopped after the session (also when a test fails or is interrupted).
 
 Without /usr/bin/chromium the tests are skipped, unless ``QFTEDU_REQUIRE_BROWSER=1`` (set by
 ``.ci/run``, which installs Chromium), when they fail. Screenshots go to ``build/screenshots/``
@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -20,8 +21,15 @@ from . import servers
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture(scope="session")
-def browser():
+#: On top of servers.CHROMIUM_FLAGS for :func:`offline_browser`: every host name but 127.0.0.1
+#: fails to resolve, so a page that needs a CDN shows it as a failed request.
+OFFLINE = ["--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1"]
+
+
+@contextmanager
+def chromium(extra_flags=()):
+    """Debian's Chromium, launched by Playwright with :data:`servers.CHROMIUM_FLAGS` and
+    ``extra_flags`` (skips, or fails under QFTEDU_REQUIRE_BROWSER, without /usr/bin/chromium)."""
     if not Path(servers.CHROMIUM).exists():
         msg = f"{servers.CHROMIUM} is missing (apt-get install -y chromium)"
         if os.environ.get("QFTEDU_REQUIRE_BROWSER", "") not in ("", "0"):
@@ -30,15 +38,16 @@ def browser():
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=servers.CHROMIUM, args=servers.CHROMIUM_FLAGS)
+        b = p.chromium.launch(executable_path=servers.CHROMIUM, args=servers.CHROMIUM_FLAGS + list(extra_flags))
         try:
             yield b
         finally:
             b.close()
 
 
-@pytest.fixture
-def page(browser):
+@contextmanager
+def new_page(browser):
+    """A page in a fresh context (1600 x 1200), closed afterwards."""
     context = browser.new_context(viewport={"width": 1600, "height": 1200})
     pg = context.new_page()
     pg.set_default_timeout(30_000)
@@ -46,6 +55,31 @@ def page(browser):
         yield pg
     finally:
         context.close()
+
+
+@pytest.fixture(scope="session")
+def browser():
+    with chromium() as b:
+        yield b
+
+
+@pytest.fixture(scope="session")
+def offline_browser():
+    """Chromium that resolves no host but 127.0.0.1 (:data:`OFFLINE`): the static site's tests."""
+    with chromium(OFFLINE) as b:
+        yield b
+
+
+@pytest.fixture
+def page(browser):
+    with new_page(browser) as pg:
+        yield pg
+
+
+@pytest.fixture
+def offline_page(offline_browser):
+    with new_page(offline_browser) as pg:
+        yield pg
 
 
 @pytest.fixture(scope="session")
