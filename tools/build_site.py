@@ -67,13 +67,19 @@ def _links_to_html(text: str) -> str:
     return re.sub(r"\(([^()\s]+?)\.ipynb(#[^()\s]*)?\)", lambda m: f"({m.group(1)}.html{m.group(2) or ''})", text)
 
 
-def _title(nb, fallback):
+def _title(nb, fallback: str) -> str:
+    """The notebook's first level-1 heading, or ``fallback``."""
     for cell in nb.cells:
         if cell.cell_type == "markdown":
             m = re.search(r"^#\s+(.+)$", cell.source, re.M)
             if m:
                 return m.group(1).strip()
     return fallback
+
+
+def _name(path: Path) -> str:
+    """The page name of a notebook: ``chapters/NN-slug`` or ``exercises/NN-slug``."""
+    return f"{path.parent.name}/{path.stem}"
 
 
 def select(names: list, patterns=None) -> list:
@@ -93,13 +99,13 @@ def collect(patterns, released_dir: Path) -> list:
     from qftedu import grading
 
     sources = sorted((ROOT / "chapters").glob("[0-9][0-9]-*.ipynb")) + sorted((ROOT / "exercises").glob("[0-9][0-9]-*.ipynb"))
-    chosen = set(select([f"{p.parent.name}/{p.stem}" for p in sources], patterns))
-    sources = [p for p in sources if f"{p.parent.name}/{p.stem}" in chosen]
+    chosen = set(select([_name(p) for p in sources], patterns))
+    sources = [p for p in sources if _name(p) in chosen]
     released = {p.stem: p for p in grading.release([p for p in sources if p.parent.name == "exercises"], released_dir)}
     pages = []
     for src in sources:
         path = released[src.stem] if src.parent.name == "exercises" else src
-        pages.append(Page(f"{src.parent.name}/{src.stem}", _title(nbformat.read(path, as_version=4), src.stem), path, src.parent))
+        pages.append(Page(_name(src), _title(nbformat.read(path, as_version=4), src.stem), path, src.parent))
     return pages
 
 

@@ -45,7 +45,7 @@ def site(tmp_path_factory):
     out = tmp_path_factory.mktemp("site") / "site"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     run = subprocess.run([sys.executable, str(ROOT / "tools" / "build_site.py"), "--out", str(out), "--pages", *BUILT],
-                         capture_output=True, text=True, timeout=900, env=env)
+                         capture_output=True, text=True, timeout=900, env=env, check=False)
     assert run.returncode == 0, f"the build failed:\n{run.stdout}\n{run.stderr[-5000:]}"
     return out, (run.stdout, run.stderr)
 
@@ -99,7 +99,7 @@ def widget_cells(name: str) -> list:
 def local_widget(source: str):
     """The widget a cell shows, built in this process by the cell's own code (without its
     ``.show()``), from the names in :mod:`qftedu.widgets`."""
-    import qftedu.widgets as widgets
+    from qftedu import widgets
     from qftedu.widgets._base import Widget
 
     ns = dict(vars(widgets))
@@ -153,6 +153,15 @@ def test_formulas_typeset_in_the_local_font(name, served, offline_page):
     left = re.findall(r"\$[^$]{0,40}", prose)
     assert not left, f"formulas left untypeset: {left[:5]}"
     assert fonts and all("/STIX-Web/" in u for u in fonts), fonts
+    # every font the page declares, used here or not (a letter this page lacks, such as a
+    # calligraphic one, would fetch its font only on another page): its first source answers
+    declared = page.evaluate("""() => [...document.styleSheets].flatMap(sheet => [...sheet.cssRules])
+        .filter(rule => rule instanceof CSSFontFaceRule)
+        .map(rule => (rule.style.getPropertyValue('src').match(/url\\("([^"]+)"\\)/) || [])[1])
+        .filter(url => url && url.startsWith('http'))""")
+    assert declared
+    missing = [u for u in sorted(set(declared)) if page.request.get(u).status != 200]
+    assert not missing, f"fonts declared but absent: {missing}"
 
 
 @pytest.mark.parametrize("name", [n for n in BUILT if widget_cells(n)])
