@@ -76,12 +76,6 @@ def page(browser):
         yield pg
 
 
-@pytest.fixture
-def offline_page(offline_browser):
-    with new_page(offline_browser) as pg:
-        yield pg
-
-
 @pytest.fixture(scope="session")
 def shots() -> Path:
     d = Path(os.environ.get("QFTEDU_SCREENSHOTS", ROOT / "build" / "screenshots"))

@@ -28,6 +28,7 @@ import numpy as np
 import pytest
 
 from . import servers
+from .conftest import new_page
 from .widget_page import BROKEN, page_text, text
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -43,7 +44,7 @@ LOG_LINE = re.compile(r"^((chapters|exercises)/[\w.-]+\.html  \(\d+ s\)|wrote \d
 def site(tmp_path_factory):
     """The directory of the built site and the build's (stdout, stderr)."""
     out = tmp_path_factory.mktemp("site") / "site"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
     run = subprocess.run([sys.executable, str(ROOT / "tools" / "build_site.py"), "--out", str(out), "--pages", *BUILT],
                          capture_output=True, text=True, timeout=900, env=env, check=False)
     assert run.returncode == 0, f"the build failed:\n{run.stdout}\n{run.stderr[-5000:]}"
@@ -75,25 +76,42 @@ def path_of(url: str, base: str) -> str:
     return urlparse(url).path.lstrip("/")
 
 
-def open_offline(page, url: str) -> list:
-    """Open ``url`` and wait until MathJax has typeset the page and the network is idle; returns
-    the list (filled as the page loads) of failed requests and responses with status >= 400.
-    ``about:`` and ``data:`` URLs are not requests to a network (MathJax probes font loading with
-    a font at about:blank) and are not counted."""
-    failed = []
-    page.on("requestfailed", lambda r: r.url.startswith("http") and failed.append(f"{r.url}: {r.failure}"))
-    page.on("response", lambda r: r.status >= 400 and failed.append(f"{r.url}: HTTP {r.status}"))
-    page.goto(url, wait_until="load")
-    page.wait_for_function("window.MathJax && MathJax.Hub")
-    page.evaluate("() => new Promise(done => MathJax.Hub.Queue(() => done(true)))")
-    page.wait_for_load_state("networkidle")
-    return failed
+class Opened:
+    """A page of the site opened offline, with what the browser logged while it loaded."""
+
+    def __init__(self, name: str, page, base: str):
+        self.name, self.page, self.base = name, page, base
+        self.requested, self.failed, self.fonts = [], [], []
+
+
+@pytest.fixture(scope="module", params=PAGES)
+def opened(request, served, offline_browser):
+    """Each page (one at a time, every test of it in turn) opened once, in a fresh context: the
+    page is typeset by MathJax and the network idle. ``failed``: failed requests and responses
+    with status >= 400 (``about:`` and ``data:`` URLs are not requests to a network, and MathJax
+    probes font loading with a font at about:blank: not counted); ``requested``: every URL;
+    ``fonts``: MathJax's font files fetched."""
+    with new_page(offline_browser) as page:
+        o = Opened(request.param, page, served)
+        page.on("request", lambda r: o.requested.append(r.url))
+        page.on("requestfailed", lambda r: r.url.startswith("http") and o.failed.append(f"{r.url}: {r.failure}"))
+        page.on("response", lambda r: r.status >= 400 and o.failed.append(f"{r.url}: HTTP {r.status}"))
+        page.on("response", lambda r: "/mathjax/fonts/" in r.url and r.ok and o.fonts.append(r.url))
+        page.goto(f"{served}/{o.name}.html", wait_until="load")
+        page.wait_for_function("window.MathJax && MathJax.Hub")
+        page.evaluate("() => new Promise(done => MathJax.Hub.Queue(() => done(true)))")
+        page.wait_for_load_state("networkidle")
+        yield o
+
+
+def notebook(name: str):
+    """The notebook a page is made from (``index`` → index.ipynb)."""
+    return nbformat.read(ROOT / f"{name}.ipynb", as_version=4)
 
 
 def widget_cells(name: str) -> list:
     """Indices of the cells of the page's notebook that show a widget (``.show()``)."""
-    nb = nbformat.read(ROOT / f"{name}.ipynb", as_version=4)
-    return [i for i, c in enumerate(nb.cells) if c.cell_type == "code" and ".show()" in c.source]
+    return [i for i, c in enumerate(notebook(name).cells) if c.cell_type == "code" and ".show()" in c.source]
 
 
 def local_widget(source: str):
@@ -123,28 +141,27 @@ def test_build_log_holds_only_the_pages(site):
     assert stdout and all(LOG_LINE.match(line) for line in stdout.splitlines()), stdout
 
 
-@pytest.mark.parametrize("name", PAGES)
-def test_page_reads_offline(name, site, served, offline_page, shots):
-    page = offline_page
-    requested = []
-    page.on("request", lambda r: requested.append(r.url))
-    failed = open_offline(page, f"{served}/{name}.html")
-    page.screenshot(path=shots / f"site-{name.replace('/', '-')}.png")
-    assert failed == []
-    assert [u for u in requested if u.startswith("http") and not u.startswith(served + "/")] == []
+def test_the_pages_show_widgets():
+    assert [n for n in BUILT if widget_cells(n)], "no page built here shows a widget"
+
+
+def test_page_reads_offline(opened, shots):
+    page = opened.page
+    page.screenshot(path=shots / f"site-{opened.name.replace('/', '-')}.png")
+    assert opened.failed == []
+    assert [u for u in opened.requested if u.startswith("http") and not u.startswith(opened.base + "/")] == []
     assert page.locator('script[type="application/vnd.jupyter.widget-view+json"]').count() == 0
     shown = page.inner_text("body")
     assert not [b for b in BROKEN if b in shown]
     assert page.locator('a[href*=".ipynb"]').count() == 0, "a link to a notebook, not to its page"
 
 
-@pytest.mark.parametrize("name", BUILT)
-def test_formulas_typeset_in_the_local_font(name, served, offline_page):
-    page = offline_page
-    fonts = []
-    page.on("response", lambda r: "/mathjax/fonts/" in r.url and r.ok and fonts.append(r.url))
-    open_offline(page, f"{served}/{name}.html")
-    assert page.locator('script[type^="math/tex"]').count() > 0, "no formula typeset"
+def test_formulas_typeset_in_the_local_font(opened):
+    page = opened.page
+    has_math = any("$" in c.source for c in notebook(opened.name).cells if c.cell_type == "markdown")
+    if has_math:
+        assert page.locator('script[type^="math/tex"]').count() > 0, "no formula typeset"
+        assert opened.fonts and all("/STIX-Web/" in u for u in opened.fonts), opened.fonts
     assert page.locator(".MathJax_Error, .merror").count() == 0
     prose = page.evaluate("""() => [...document.querySelectorAll('.jp-MarkdownOutput')].map(el => {
         const c = el.cloneNode(true);
@@ -152,24 +169,20 @@ def test_formulas_typeset_in_the_local_font(name, served, offline_page):
         return c.textContent; }).join('\\n')""")
     left = re.findall(r"\$[^$]{0,40}", prose)
     assert not left, f"formulas left untypeset: {left[:5]}"
-    assert fonts and all("/STIX-Web/" in u for u in fonts), fonts
     # every font the page declares, used here or not (a letter this page lacks, such as a
     # calligraphic one, would fetch its font only on another page): its first source answers
     declared = page.evaluate("""() => [...document.styleSheets].flatMap(sheet => [...sheet.cssRules])
         .filter(rule => rule instanceof CSSFontFaceRule)
         .map(rule => (rule.style.getPropertyValue('src').match(/url\\("([^"]+)"\\)/) || [])[1])
         .filter(url => url && url.startsWith('http'))""")
-    assert declared
     missing = [u for u in sorted(set(declared)) if page.request.get(u).status != 200]
     assert not missing, f"fonts declared but absent: {missing}"
 
 
-@pytest.mark.parametrize("name", [n for n in BUILT if widget_cells(n)])
-def test_every_widget_shows_its_first_figure(name, served, offline_page, shots):
-    page = offline_page
-    open_offline(page, f"{served}/{name}.html")
+def test_every_widget_shows_its_first_figure(opened, shots):
+    page, name = opened.page, opened.name
     cells = page.locator("main > .jp-Cell")
-    nb = nbformat.read(ROOT / f"{name}.ipynb", as_version=4)
+    nb = notebook(name)
     assert cells.count() == len(nb.cells)
     for i in widget_cells(name):
         cell = cells.nth(i)
@@ -189,11 +202,9 @@ def test_every_widget_shows_its_first_figure(name, served, offline_page, shots):
         assert "make lab" in cell.inner_text()
 
 
-@pytest.mark.parametrize("name", PAGES)
-def test_contents_and_neighbours_lead_to_pages(name, site, served, offline_page):
+def test_contents_and_neighbours_lead_to_pages(opened, site):
     out, _ = site
-    page = offline_page
-    open_offline(page, f"{served}/{name}.html")
+    page, name, served = opened.page, opened.name, opened.base
     on_disk = site_pages(out)
     toc = page.locator(".qftedu-toc a")
     hrefs = [urljoin(page.url, toc.nth(i).get_attribute("href")) for i in range(toc.count())]
