@@ -65,6 +65,35 @@ def loopshaper_redraw_ms():
     return 1e3 * median_time(ls.fig.canvas.draw, repeat=11)
 
 
+_WIDGET_SPEED = {}
+
+
+def _widget_speed() -> dict:
+    """Every widget's drag latency and redraw rate in Chromium (benchmarks/widget_latency.py),
+    measured once for both benchmarks below; the table is printed and written to
+    benchmarks/widget_latency.json."""
+    if not _WIDGET_SPEED:
+        from widget_latency import measure, table
+
+        _WIDGET_SPEED.update(measure())
+        print(table(_WIDGET_SPEED), flush=True)
+        (ROOT / "benchmarks" / "widget_latency.json").write_text(json.dumps(_WIDGET_SPEED, indent=2) + "\n")
+    return _WIDGET_SPEED
+
+
+@bench("widget_drag_ms", "ms", "<= 100 (median of 20 drags; the slowest widget)")
+def widget_drag_ms():
+    """From a pointer event on a slider handle to the changed frame of the figure, in Chromium
+    under Voila: the median of 20 small drags, for the slowest of the course's widgets."""
+    return max(r["drag_ms"] for r in _widget_speed().values())
+
+
+@bench("widget_redraws_per_s", "1/s", ">= 20 (continuous drag; the slowest widget)")
+def widget_redraws_per_s():
+    """Frames a second a figure shows during a continuous 3-second drag, for the slowest widget."""
+    return min(r["redraws_per_s"] for r in _widget_speed().values())
+
+
 # ---- the core -----------------------------------------------------------------------------------
 @bench("bounds_vs_numpy_pass", "ratio", "<= 10")
 def bounds_vs_numpy_pass():
@@ -289,4 +318,5 @@ def main(argv):
 
 if __name__ == "__main__":
     sys.path.insert(0, str(ROOT))
+    sys.path.insert(0, str(ROOT / "benchmarks"))
     main(sys.argv[1:])
