@@ -37,25 +37,38 @@ STYLE = {
 
 
 #: On top of :data:`STYLE` for lecture demos (``setup(lecture=True)``): figures and text large
-#: enough to read from the back of a room on a 1920-pixel projector.
+#: enough to read from the back of a room on a 1920-pixel projector. The figures' resolution does
+#: most of it: at 150 dpi every text, marker and line of a widget's figure (its legends' and labels'
+#: own sizes too) is 1.5 times as large as in a notebook; the widgets give their figures a size in
+#: pixels that fills the screen (:func:`qftedu.widgets._layout.figsize`).
 LECTURE_STYLE = {
-    "figure.dpi": 125,
-    "font.size": 13,
-    "legend.fontsize": 12,
-    "axes.titlesize": 15,
-    "lines.linewidth": 2.5,
+    "figure.dpi": 150,
+    "font.size": 11,
+    "legend.fontsize": 10,
+    "axes.titlesize": 12,
+    "lines.linewidth": 2.0,
 }
 
-#: Widget text (labels, readouts, HTML) enlarged to match :data:`LECTURE_STYLE`.
+#: Widget text (labels, readouts, HTML) enlarged to match :data:`LECTURE_STYLE`, and the demo laid out
+#: to fit a 1920 × 1080 projector without scrolling (see :mod:`qftedu.widgets._layout`): sliders at
+#: least 600 px wide (a track of 300 px or more), the heading and its instructions compact, the
+#: readout's per-frequency table wrapped as a list of items that each stay on one line.
 LECTURE_CSS = """<style>
 :root { --jp-widgets-font-size: 18px; --jp-widgets-inline-height: 36px; --jp-widgets-inline-width: 520px;
-        --jp-widgets-inline-label-width: 150px; --jp-widgets-slider-handle-size: 20px; }
+        --jp-widgets-inline-label-width: 150px; --jp-widgets-slider-handle-size: 20px;
+        --qftedu-slider-basis: 600px; --qftedu-slider-basis-wide: 900px; --qftedu-slider-min: 600px;
+        --qftedu-group-slider-min: 480px; --qftedu-number-width: 130px; }
 .widget-html-content, .widget-label, .widget-readout { font-size: 20px !important; line-height: 1.4; }
-.widget-readout { min-width: 7em; overflow: visible; }
+.widget-readout { min-width: 5.5em; overflow: visible; }
+.widget-dropdown > select, .widget-text input { font-size: 20px; }
 .jupyter-button, .widget-button { width: auto !important; min-width: 70px; padding: 0 12px; }
-.jp-RenderedHTMLCommon p { font-size: 22px; line-height: 1.5; }
-.jp-RenderedHTMLCommon h1 { font-size: 34px; }
+.jp-RenderedHTMLCommon p { font-size: 22px; line-height: 1.4; margin: 0 0 6px 0; }
+.jp-RenderedHTMLCommon h1 { font-size: 34px; margin: 0 0 6px 0; }
 .qftedu-title { display: none; }   /* the demo's own heading is the title */
+.qftedu-readout table, .qftedu-readout tbody, .qftedu-readout tr { display: flex; flex-wrap: wrap; }
+.qftedu-readout td { white-space: nowrap; padding: 0 1.2em 0 0; }
+.qftedu-widget .jupyter-matplotlib-footer { display: none; }   /* the cursor position: not for a projector */
+.qftedu-group:not(:has(> .widget-slider:not([style*="display: none"]))) { display: none; }  /* no slider shown */
 </style>"""
 
 
@@ -65,14 +78,18 @@ def setup(interactive: bool = True, lecture: bool = False) -> bool:
     Call it in each chapter's first code cell. Outside IPython (plain scripts, pytest) only the
     style is applied. The environment variable ``QFTEDU_BACKEND`` overrides the backend (for
     example ``inline`` to render a static page with embedded figures). ``lecture=True`` (the
-    demos in ``demos/``) adds :data:`LECTURE_STYLE` and displays :data:`LECTURE_CSS`, for a
-    projector. Returns :data:`FAST`.
+    demos in ``demos/``) adds :data:`LECTURE_STYLE`, lays the widgets built after it out for a
+    1920 × 1080 projector (:mod:`qftedu.widgets._layout`) and displays :data:`LECTURE_CSS`. Returns
+    :data:`FAST`.
     """
     import matplotlib as mpl
+
+    from .widgets import _layout
 
     mpl.rcParams.update(STYLE)
     if lecture:
         mpl.rcParams.update(LECTURE_STYLE)
+    _layout.set_lecture(lecture)
     try:
         from IPython import get_ipython
     except ImportError:  # pragma: no cover - IPython is a dependency

@@ -26,6 +26,8 @@ import ipywidgets as widgets
 import matplotlib as mpl
 import matplotlib.pyplot as plt
 
+from . import _layout
+
 
 @contextmanager
 def _sized_canvas(figsize):
@@ -69,12 +71,12 @@ class Widget:
         """Lay out ``controls`` (a list of widgets), the readout and the figure; every control in
         ``watch`` (default: all of them) calls :meth:`update` when its value changes."""
         self.controls = controls
-        self.readout = widgets.HTML().add_class("qftedu-readout")
+        self.readout = _layout.Readout().add_class("qftedu-readout")
         parts = [widgets.HTML(f"<b>{self.title}</b>").add_class("qftedu-title")] if self.title else []
-        parts += [widgets.HBox(controls, layout=widgets.Layout(flex_flow="row wrap")), self.readout]
+        parts += [widgets.HBox(controls, layout=_layout.row()).add_class("qftedu-controls"), self.readout]
         if isinstance(self.fig.canvas, widgets.DOMWidget):
             parts.append(self.fig.canvas)
-        self.ui = widgets.VBox(parts)
+        self.ui = widgets.VBox(parts).add_class("qftedu-widget")
         for c in controls if watch is None else watch:
             if hasattr(c, "value"):
                 c.observe(lambda change: self.update(), names="value")

@@ -10,6 +10,7 @@ import numpy as np
 from .. import bounds, plotting
 from ..specs import allowed_spread_db
 from ..cases import horowitz
+from . import _layout
 from ._base import Widget
 
 __all__ = ["BoundExplorer"]
@@ -77,16 +78,18 @@ class BoundExplorer(Widget):
         options = [(f"{w:g} rad/s", float(w)) for w in template.w]
         w0 = float(template.w[0] if frequency is None else frequency)
         self.frequency = widgets.Dropdown(options=options, value=w0, description="ω",
-                                          layout=widgets.Layout(width="170px"))
+                                          layout=_layout.fit())
         specs = (["tracking"] if self.tracking_bounds is not None else []) + ["margin"]
         self.spec = widgets.ToggleButtons(options=specs, value=spec if spec in specs else specs[0],
-                                          style={"button_width": "80px"})
+                                          style={"button_width": "auto"}, layout=_layout.fit())
         self.phase = widgets.FloatSlider(value=phase, min=PHASE_RANGE[0], max=PHASE_RANGE[1], step=1.0,
-                                         description="∠L0 (deg)", readout_format=".0f")
+                                         description="∠L0 (deg)", readout_format=".0f",
+                                         layout=_layout.slider())
         self.mag = widgets.FloatSlider(value=mag, min=MAG_RANGE[0], max=MAG_RANGE[1], step=0.1,
-                                       description="|L0| (dB)", readout_format=".1f")
+                                       description="|L0| (dB)", readout_format=".1f",
+                                       layout=_layout.slider())
 
-        axes = self._figure((9.6, 4.6), [["nichols", "nichols", "scan"]])
+        axes = self._figure(_layout.figsize((9.6, 4.6), (1880, 750)), [["nichols", "nichols", "scan"]])
         ax, axs = axes["nichols"], axes["scan"]
         plotting.nichols_chart(ax, phase_range=PHASE_RANGE, mag_range_db=MAG_RANGE, labels=False)
         nan = np.array([np.nan])

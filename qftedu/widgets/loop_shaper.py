@@ -8,6 +8,7 @@ import ipywidgets as widgets
 import numpy as np
 
 from .. import nichols, plotting, shaping, stability
+from . import _layout
 from ._base import Widget
 
 __all__ = ["LoopShaper", "ELEMENT_KINDS"]
@@ -24,6 +25,9 @@ ELEMENT_KINDS = {
     "complex zero": (shaping.complex_zero, [("wn", "log", 1e-2, 1e5, 1.0), ("zeta", "lin", 0.02, 2.0, 0.7)]),
     "notch": (shaping.notch, [("w", "log", 1e-2, 1e5, 10.0), ("depth_db", "lin", 1.0, 40.0, 10.0)]),
 }
+#: Each parameter's slider label: its symbol and unit.
+PARAM_LABELS = {"k": "k", "w": "ω (rad/s)", "phase_deg": "φ_max (deg)", "w_max": "ω_max (rad/s)",
+                "wn": "ω_n (rad/s)", "zeta": "ζ", "depth_db": "depth (dB)"}
 #: The log sliders' range (exponents of 10), the same for every parameter.
 LOG_RANGE = (-3.0, 7.0)
 
@@ -99,20 +103,21 @@ class LoopShaper(Widget):
 
         # controls
         self.kind = widgets.Dropdown(options=list(ELEMENT_KINDS), value="lead", description="element",
-                                     layout=widgets.Layout(width="200px"))
-        self.add = widgets.Button(description="add", layout=widgets.Layout(width="60px"))
-        self.remove = widgets.Button(description="remove", layout=widgets.Layout(width="70px"))
-        self.undo = widgets.Button(description="undo", layout=widgets.Layout(width="60px"))
-        self.export = widgets.Button(description="export K", layout=widgets.Layout(width="80px"))
-        self.selected = widgets.Dropdown(description="edit", layout=widgets.Layout(width="300px"))
+                                     layout=_layout.fit())
+        self.add = widgets.Button(description="add", layout=_layout.fit())
+        self.remove = widgets.Button(description="remove", layout=_layout.fit())
+        self.undo = widgets.Button(description="undo", layout=_layout.fit())
+        self.export = widgets.Button(description="export K", layout=_layout.fit())
+        self.selected = widgets.Dropdown(description="edit", layout=_layout.fit())
         self.sliders, self.texts, self._sent = [], [], {}
         for _ in range(2):
             # fixed ranges (a range changed with the value races it in the browser); the linear
             # slider is the fraction of the parameter's range; the number box shows the value
             log = widgets.FloatLogSlider(base=10, min=LOG_RANGE[0], max=LOG_RANGE[1], step=None, readout=False,
-                                         layout=widgets.Layout(width="230px"))
-            lin = widgets.FloatSlider(min=0, max=1, step=None, readout=False, layout=widgets.Layout(width="230px"))
-            text = widgets.FloatText(layout=widgets.Layout(width="90px"))
+                                         layout=_layout.in_group(), style=_layout.LABEL_FITS)
+            lin = widgets.FloatSlider(min=0, max=1, step=None, readout=False, layout=_layout.in_group(),
+                                      style=_layout.LABEL_FITS)
+            text = widgets.FloatText(layout=_layout.number())
             self.sliders.append((log, lin))
             self._sent.update({id(log): deque(maxlen=8), id(lin): deque(maxlen=8)})
             self.texts.append(text)
@@ -128,7 +133,7 @@ class LoopShaper(Widget):
         self._quiet = False
 
         # figure: bounds and U-contour once, then L0 and its design-frequency markers
-        axes = self._figure((9.6, 5.6), [["chart"]])
+        axes = self._figure(_layout.figsize((9.6, 5.6), (1880, 640)), [["chart"]])
         ax = self.ax = axes["chart"]
         plotting.nichols_chart(ax, phase_range=(-360, 0), mag_range_db=(-50, 60), labels=False)
         if self._extra.size:      # margin-only (and other extra) frequencies: thin, unlabelled
@@ -144,9 +149,10 @@ class LoopShaper(Widget):
         self.dot_labels = [ax.annotate(f"{x:g}", (0, 0), fontsize=7, xytext=(4, 3), textcoords="offset points")
                            for x in wd]
         ax.legend(loc="lower left", fontsize=6, ncol=3)
-        buttons = widgets.HBox([self.kind, self.add, self.remove, self.undo, self.export])
-        params = widgets.HBox([self.selected] + [widgets.HBox([*pair, t]) for pair, t in zip(self.sliders, self.texts)],
-                              layout=widgets.Layout(flex_flow="row wrap"))
+        buttons = widgets.HBox([self.kind, self.add, self.remove, self.undo, self.export], layout=_layout.row())
+        params = widgets.HBox([self.selected] + [widgets.HBox([*pair, t], layout=_layout.group()).add_class("qftedu-group")
+                                                 for pair, t in zip(self.sliders, self.texts)],
+                              layout=_layout.row())
         self._refresh_list(len(self.elements) - 1)
         self._finish([buttons, params], watch=[])
 
@@ -205,7 +211,7 @@ class LoopShaper(Widget):
                 value = e.params[name]
                 show, hide = (log, lin) if scale == "log" else (lin, log)
                 self._drive(show, _to_slider(scale, lo, hi, value))
-                show.description = name
+                show.description = PARAM_LABELS.get(name, name)
                 show.layout.display, hide.layout.display, text.layout.display = "", "none", ""
                 text.value = float(value)
             else:

@@ -8,6 +8,7 @@ import numpy as np
 
 from .. import nichols, plotting
 from ..systems import frequency_response
+from . import _layout
 from ._base import Widget
 
 __all__ = ["NicholsExplorer"]
@@ -32,12 +33,13 @@ class NicholsExplorer(Widget):
         self.base_phase, self.base_mag = nichols.nichols_coordinates(self.base, self.w)
 
         self.M_db = widgets.FloatSlider(value=M_db, min=-12, max=12, step=0.01, description="M (dB)",
-                                        continuous_update=True, readout_format=".2f")
-        self.N_deg = widgets.FloatSlider(value=N_deg, min=-175, max=-5, step=1, description="N (deg)")
+                                        continuous_update=True, readout_format=".2f", layout=_layout.slider())
+        self.N_deg = widgets.FloatSlider(value=N_deg, min=-175, max=-5, step=1, description="N (deg)",
+                                        layout=_layout.slider())
         self.gain = widgets.FloatLogSlider(value=gain, base=10, min=-1, max=1, step=None,
-                                           description="gain k", readout_format=".3g")
+                                           description="gain k", readout_format=".3g", layout=_layout.slider())
 
-        axes = self._figure((9.6, 4.4), [["nyquist", "nichols", "nichols"]])
+        axes = self._figure(_layout.figsize((9.6, 4.4), (1880, 700)), [["nyquist", "nichols", "nichols"]])
         ax_nq, ax_n = axes["nyquist"], axes["nichols"]
         plotting.nyquist_plane(ax_nq, lim=2.5)
         ax_nq.set_title("Nyquist plane")

@@ -26,6 +26,7 @@ from matplotlib.ticker import FixedLocator, FormatStrFormatter, NullFormatter
 from .. import plotting
 from ..shaping import fixed as _fixed
 from ..systems import as_siso, closed_loop_poles
+from . import _layout
 from ._base import Widget
 
 __all__ = ["PIDExplorer"]
@@ -124,13 +125,12 @@ class PIDExplorer(Widget):
         kd = 1.1 * kd0 if kd is None else float(kd)
         kp = kp0 if kp is None else float(kp)
         ki = ki0 if ki is None else float(ki)
-        lay = widgets.Layout(width="300px")
         self.kd = widgets.FloatLogSlider(value=kd, base=10, min=np.log10(kd0 / 4), max=np.log10(kd0 * 4),
-                                         step=None, description="k_d", readout_format=".4g", layout=lay)
+                                         step=None, description="k_d", readout_format=".4g", layout=_layout.slider())
         self.kp = widgets.FloatLogSlider(value=kp, base=10, min=np.log10(kp_range[0]), max=np.log10(kp_range[1]),
-                                         step=None, description="k_p", readout_format=".4g", layout=lay)
+                                         step=None, description="k_p", readout_format=".4g", layout=_layout.slider())
         self.ki = widgets.FloatLogSlider(value=ki, base=10, min=np.log10(ki_range[0]), max=np.log10(ki_range[1]),
-                                         step=None, description="k_i", readout_format=".4g", layout=lay)
+                                         step=None, description="k_i", readout_format=".4g", layout=_layout.slider())
         groups = [("all", "all")] + [(f"{wd[j]:g} rad/s", int(j)) for j in range(wd.size)]
         if (~self.design).any():
             groups.append((f"margin at {int((~self.design).sum())} more ω", "margin"))
@@ -138,13 +138,13 @@ class PIDExplorer(Widget):
             groups.append(("U-contour", "u-contour"))
         groups.append(("nominal stability", "stability"))
         self.show_group = widgets.Dropdown(options=groups, value="all", description="show",
-                                           layout=widgets.Layout(width="230px"))
+                                           layout=_layout.fit())
         self.go_to = widgets.Dropdown(options=[("go to …", None)] + [(k, k) for k in self.presets],
-                                      value=None, layout=widgets.Layout(width="190px"))
+                                      index=0, layout=_layout.fit())     # value None, showing "go to …"
         self.go_to.observe(lambda c: self._go_to(c["new"]), names="value")
 
         # figure
-        axes = self._figure((9.6, 4.6), [["plane", "chart"]])
+        axes = self._figure(_layout.figsize((9.6, 4.6), (1880, 710)), [["plane", "chart"]])
         ax, ax2 = self.ax_plane, self.ax_chart = axes["plane"], axes["chart"]
         kp_e, ki_e = _edges(self.kp_grid), _edges(self.ki_grid)
         self.shade = ax.pcolormesh(kp_e, ki_e, np.zeros((self.n, self.n, 4)), shading="flat", zorder=0)
@@ -226,7 +226,7 @@ class PIDExplorer(Widget):
             self.kd.value = float(np.clip(kd, 10 ** self.kd.min, 10 ** self.kd.max))
             self.kp.value = float(np.clip(kp, 10 ** self.kp.min, 10 ** self.kp.max))
             self.ki.value = float(np.clip(ki, 10 ** self.ki.min, 10 ** self.ki.max))
-            self.go_to.value = None
+            self.go_to.index = 0
         finally:
             self._hold = False
         self.update()

@@ -8,6 +8,7 @@ import numpy as np
 
 from .. import nichols, plotting, stability
 from ..systems import as_siso, closed_loop_poles, default_frequencies, frequency_response
+from . import _layout
 from ._base import Widget
 
 __all__ = ["StabilityExplorer", "PRESETS"]
@@ -43,10 +44,13 @@ class StabilityExplorer(Widget):
     def __init__(self, preset=None):
         names = list(PRESETS)
         self.preset = widgets.Dropdown(options=names, value=preset or names[0], description="loop",
-                                       layout=widgets.Layout(width="360px"))
+                                       layout=_layout.fit())
         self.gain = widgets.FloatLogSlider(value=PRESETS[self.preset.value][1], base=10, min=-2, max=4,
-                                           step=None, description="gain k", readout_format=".4g")
-        axes = self._figure((9.6, 7.6), [["nyquist", "poles"], ["nichols", "nichols"]])
+                                           step=None, description="gain k", readout_format=".4g", layout=_layout.slider())
+        # on a lecture screen the Nichols chart on the right, full height: the 2 × 2 grid would not fit
+        axes = self._figure(_layout.figsize((9.6, 7.6), (1880, 790)),
+                            _layout.pick([["nyquist", "poles"], ["nichols", "nichols"]],
+                                         [["nyquist", "nichols", "nichols"], ["poles", "nichols", "nichols"]]))
         ax_nq, ax_n, ax_s = axes["nyquist"], axes["nichols"], axes["poles"]
         plotting.nyquist_plane(ax_nq, lim=2.5)
         ax_nq.set_title(f"Nyquist (|L| > {NYQUIST_RADIUS:g} compressed)", fontsize=9)

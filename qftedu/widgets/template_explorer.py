@@ -11,6 +11,7 @@ from .. import plotting
 from ..systems import phase_deg
 from ..cases import horowitz
 from ..uncertainty import Template, UncertainPlant
+from . import _layout
 from ._base import Widget
 
 __all__ = ["TemplateExplorer"]
@@ -74,18 +75,19 @@ class TemplateExplorer(Widget):
             smin, smax, step = _slider_limits(lo, hi)
             self.range_sliders[name] = widgets.FloatRangeSlider(
                 value=(lo, hi), min=smin, max=smax, step=step, description=name,
-                readout_format=".3g", continuous_update=True)
+                readout_format=".3g", continuous_update=True, layout=_layout.slider(_layout.WIDE))
         self.frequency = widgets.FloatLogSlider(
             value=frequency, base=10, min=np.floor(lo_w) - 0.5, max=np.ceil(hi_w) + 0.5, step=None,
-            description="ω (rad/s)", readout_format=".3g")
-        self.points = widgets.IntSlider(value=points, min=2, max=40, description="points/param")
+            description="ω (rad/s)", readout_format=".3g", layout=_layout.slider(_layout.WIDE))
+        self.points = widgets.IntSlider(value=points, min=2, max=40, description="points/param",
+                                        layout=_layout.slider(_layout.WIDE))
 
         # the nominal's continuous phase on a dense frequency grid (computed once)
         self._w_dense = np.geomspace(10 ** self.frequency.min, 10 ** self.frequency.max, 400)
         self._phase_cache = {}
         self._nominal_key = None
 
-        axes = self._figure((9.6, 4.6), [["chart", "chart", "zoom"]])
+        axes = self._figure(_layout.figsize((9.6, 4.6), (1880, 740)), [["chart", "chart", "zoom"]])
         self.ax_chart, self.ax_zoom = axes["chart"], axes["zoom"]
         phase_lim, mag_lim = self._chart_limits()
         plotting.nichols_chart(self.ax_chart, phase_range=phase_lim, mag_range_db=mag_lim, labels=False)

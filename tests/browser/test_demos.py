@@ -20,12 +20,22 @@ DEMOS = sorted(p.stem for p in (ROOT / "demos").glob("*.ipynb"))
 
 
 def local_demo(name: str):
-    """The demo's widget, built in this process by the demo notebook's own code cells."""
+    """The demo's widget, built in this process by the demo notebook's own code cells (which set the
+    lecture style and layout: undone afterwards, so that later tests see the notebook's)."""
+    import matplotlib as mpl
+
+    from qftedu.widgets import _layout
+
     nb = nbformat.read(ROOT / "demos" / f"{name}.ipynb", as_version=4)
     ns: dict = {}
-    for cell in nb.cells:
-        if cell.cell_type == "code":
-            exec(compile(cell.source, f"{name}.ipynb", "exec"), ns)
+    lecture = _layout.lecture()
+    with mpl.rc_context():
+        try:
+            for cell in nb.cells:
+                if cell.cell_type == "code":
+                    exec(compile(cell.source, f"{name}.ipynb", "exec"), ns)
+        finally:
+            _layout.set_lecture(lecture)
     return ns["demo"]
 
 
