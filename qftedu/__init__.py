@@ -79,8 +79,9 @@ def setup(interactive: bool = True, lecture: bool = False) -> bool:
     style is applied. The environment variable ``QFTEDU_BACKEND`` overrides the backend (for
     example ``inline`` to render a static page with embedded figures). ``lecture=True`` (the
     demos in ``demos/``) adds :data:`LECTURE_STYLE`, lays the widgets built after it out for a
-    1920 × 1080 projector (:mod:`qftedu.widgets._layout`) and displays :data:`LECTURE_CSS`. Returns
-    :data:`FAST`.
+    1920 × 1080 projector (:mod:`qftedu.widgets._layout`) and displays :data:`LECTURE_CSS`.
+    In a notebook, ipympl figures show no "Figure N" header, and a cell run again closes the
+    figures of its previous run (:mod:`qftedu._notebook`). Returns :data:`FAST`.
     """
     import matplotlib as mpl
 
@@ -97,6 +98,10 @@ def setup(interactive: bool = True, lecture: bool = False) -> bool:
     ip = get_ipython()
     if interactive and ip is not None and getattr(ip, "kernel", None) is not None:
         ip.run_line_magic("matplotlib", os.environ.get("QFTEDU_BACKEND", "widget"))
+        from ._notebook import close_figures_on_rerun, hide_figure_headers
+
+        hide_figure_headers()
+        close_figures_on_rerun(ip)
         if lecture:
             from IPython.display import HTML, display
 
