@@ -52,7 +52,8 @@ LECTURE_STYLE = {
 #: Widget text (labels, readouts, HTML) enlarged to match :data:`LECTURE_STYLE`, and the demo laid out
 #: to fit a 1920 × 1080 projector without scrolling (see :mod:`qftedu.widgets._layout`): sliders at
 #: least 600 px wide (a track of 300 px or more), the heading and its instructions compact, the
-#: readout's per-frequency table wrapped as a list of items that each stay on one line.
+#: readout's one-row tables (the loop shaper's per-frequency verdicts) wrapped as a list of items
+#: that each stay on one line.
 LECTURE_CSS = """<style>
 :root { --jp-widgets-font-size: 18px; --jp-widgets-inline-height: 36px; --jp-widgets-inline-width: 520px;
         --jp-widgets-inline-label-width: 150px; --jp-widgets-slider-handle-size: 20px;
@@ -65,8 +66,9 @@ LECTURE_CSS = """<style>
 .jp-RenderedHTMLCommon p { font-size: 22px; line-height: 1.4; margin: 0 0 6px 0; }
 .jp-RenderedHTMLCommon h1 { font-size: 34px; margin: 0 0 6px 0; }
 .qftedu-title { display: none; }   /* the demo's own heading is the title */
-.qftedu-readout table, .qftedu-readout tbody, .qftedu-readout tr { display: flex; flex-wrap: wrap; }
-.qftedu-readout td { white-space: nowrap; padding: 0 1.2em 0 0; }
+.qftedu-readout table:not(:has(th)), .qftedu-readout table:not(:has(th)) :is(tbody, tr) { display: flex; flex-wrap: wrap; }
+.qftedu-readout table:not(:has(th)) td { white-space: nowrap; padding: 0 1.2em 0 0; }
+.qftedu-readout th, .qftedu-readout td { padding: 0 0.8em 0 0; line-height: 1.3; }
 .qftedu-widget .jupyter-matplotlib-footer { display: none; }   /* the cursor position: not for a projector */
 .qftedu-group:not(:has(> .widget-slider:not([style*="display: none"]))) { display: none; }  /* no slider shown */
 </style>"""

@@ -226,7 +226,8 @@ class PIDExplorer(Widget):
             self.kd.value = float(np.clip(kd, 10 ** self.kd.min, 10 ** self.kd.max))
             self.kp.value = float(np.clip(kp, 10 ** self.kp.min, 10 ** self.kp.max))
             self.ki.value = float(np.clip(ki, 10 ** self.ki.min, 10 ** self.ki.max))
-            self.go_to.index = 0
+            self.go_to.value = None      # back to "go to …": a value None propagates as no selection,
+            self.go_to.index = 0         # so the index is set after it
         finally:
             self._hold = False
         self.update()

@@ -47,8 +47,9 @@ class StabilityExplorer(Widget):
                                        layout=_layout.fit())
         self.gain = widgets.FloatLogSlider(value=PRESETS[self.preset.value][1], base=10, min=-2, max=4,
                                            step=None, description="gain k", readout_format=".4g", layout=_layout.slider())
-        # on a lecture screen the Nichols chart on the right, full height: the 2 × 2 grid would not fit
-        axes = self._figure(_layout.figsize((9.6, 7.6), (1880, 790)),
+        # on a lecture screen the Nichols chart on the right, full height: the 2 × 2 grid would not fit;
+        # its height leaves room for the readout's table of up to two crossings
+        axes = self._figure(_layout.figsize((9.6, 7.6), (1880, 730)),
                             _layout.pick([["nyquist", "poles"], ["nichols", "nichols"]],
                                          [["nyquist", "nichols", "nichols"], ["poles", "nichols", "nichols"]]))
         ax_nq, ax_n, ax_s = axes["nyquist"], axes["nichols"], axes["poles"]
