@@ -27,6 +27,7 @@ from ..nichols import nichols_coordinates
 from ..shaping import lp
 from ..shaping.realise import fit_minimum_phase
 from ..systems import frequency_response
+from . import _layout
 from ._base import Widget
 
 __all__ = ["LPShaper", "lp_bounds"]
@@ -127,21 +128,21 @@ class LPShaper(Widget):
         first = int(np.argmin(np.abs(np.log(self.bounds.w / 61.58))))   # a design frequency with a floor in play
         self.frequency = widgets.Dropdown(options=[(f"{w:.4g} rad/s ({k})", i) for i, (w, k) in
                                                    enumerate(zip(self.bounds.w, self.kinds))],
-                                          value=first, description="bound at", layout=widgets.Layout(width="260px"))
+                                          value=first, description="bound at", layout=_layout.fit())
         self.centre = widgets.FloatSlider(value=float(np.round(self.centres[first] * 2) / 2), min=-360.0, max=0.0,
                                           step=0.5, description="centre (°)", readout_format=".1f",
-                                          continuous_update=False, layout=widgets.Layout(width="330px"))
+                                          continuous_update=False, layout=_layout.slider())
         self.half = widgets.FloatSlider(value=float(half_width_deg), min=1.0, max=40.0, step=0.5,
                                         description="half-width (°)", readout_format=".1f",
-                                        continuous_update=False, layout=widgets.Layout(width="300px"),
+                                        continuous_update=False, layout=_layout.slider(),
                                         style={"description_width": "90px"})
         self.corner = widgets.FloatSlider(value=float(corner_decades), min=0.05, max=1.0, step=0.05,
                                           description="corner (dec)", readout_format=".2f",
-                                          continuous_update=False, layout=widgets.Layout(width="300px"),
+                                          continuous_update=False, layout=_layout.slider(),
                                           style={"description_width": "90px"})
         self.weight = widgets.FloatSlider(value=0.0, min=0.0, max=3.0, step=0.05, description="LF reward λ",
                                           readout_format=".2f", continuous_update=False,
-                                          layout=widgets.Layout(width="300px"), style={"description_width": "90px"})
+                                          layout=_layout.slider(), style={"description_width": "90px"})
         self.recentre = widgets.Button(description="re-centre", tooltip="windows and reference gains to the LP loop",
                                        layout=widgets.Layout(width="90px"))
         self.reset = widgets.Button(description="reset", layout=widgets.Layout(width="70px"))
@@ -149,7 +150,7 @@ class LPShaper(Widget):
                                              tooltip="fit a rational minimum-phase K to the LP curve",
                                              layout=widgets.Layout(width="80px"))
         self.zoom = widgets.Checkbox(value=False, description="zoom on the window", indent=False,
-                                     layout=widgets.Layout(width="150px"))
+                                     layout=_layout.fit())
         self._quiet = False
         self.frequency.observe(lambda c: self._select(), names="value")
         self.centre.observe(lambda c: self._move_centre(c["new"]), names="value")
@@ -197,8 +198,9 @@ class LPShaper(Widget):
         an.set(xlim=(-360, -60), ylim=(-60, 70), xlabel="phase (deg)", ylabel="magnitude (dB)",
                title="nominal loop and the selected bound")
         an.legend(loc="lower left", fontsize=7)
-        self._finish([widgets.HBox([self.frequency, self.centre, self.recentre, self.reset, self.realise_button]),
-                      widgets.HBox([self.half, self.corner, self.weight, self.zoom])],
+        self._finish([widgets.HBox([self.frequency, self.centre, self.recentre, self.reset, self.realise_button],
+                                   layout=_layout.row()),
+                      widgets.HBox([self.half, self.corner, self.weight, self.zoom], layout=_layout.row())],
                      watch=[self.half, self.corner, self.weight, self.zoom])
 
     # ---- state changes -------------------------------------------------------------------------

@@ -17,6 +17,7 @@ import numpy as np
 
 from .. import prefilter as _prefilter
 from ..specs import weight_on
+from . import _layout
 from ._base import Widget
 
 __all__ = ["PrefilterDesigner"]
@@ -64,9 +65,10 @@ class PrefilterDesigner(Widget):
         self.order = widgets.ToggleButtons(options=[1, 2], value=int(order), description="order",
                                            style={"button_width": "40px"})
         self.wn = widgets.FloatLogSlider(value=wn, base=10, min=-0.5, max=1.5, step=None,
-                                         description="ω_n (rad/s)", readout_format=".3g")
+                                         description="ω_n (rad/s)", readout_format=".3g",
+                                         layout=_layout.slider())
         self.zeta = widgets.FloatSlider(value=zeta, min=0.2, max=3.0, step=None, description="ζ",
-                                        readout_format=".3f")
+                                        readout_format=".3f", layout=_layout.slider())
         self.fit_button = widgets.Button(description="fit into the band", button_style="info")
         self.fit_button.on_click(lambda _: self.fit())
         self._hold = False

@@ -80,7 +80,7 @@ class TemplateExplorer(Widget):
             value=frequency, base=10, min=np.floor(lo_w) - 0.5, max=np.ceil(hi_w) + 0.5, step=None,
             description="ω (rad/s)", readout_format=".3g", layout=_layout.slider(_layout.WIDE))
         self.points = widgets.IntSlider(value=points, min=2, max=40, description="points/param",
-                                        layout=_layout.slider(_layout.WIDE))
+                                        layout=_layout.slider(_layout.WIDE), style=_layout.LABEL_FITS)
 
         # the nominal's continuous phase on a dense frequency grid (computed once)
         self._w_dense = np.geomspace(10 ** self.frequency.min, 10 ** self.frequency.max, 400)
