@@ -285,7 +285,8 @@ def _controller_elements():
 
     num, den = controller.num[0][0], controller.den[0][0]
     zeros = np.sort(-np.roots(num).real)
-    return ([shaping.gain(num[-1] / den[-2]), shaping.integrator()] + [shaping.real_zero(z) for z in zeros]
+    gain = float(f"{num[-1] / den[-2]:.12g}")     # 0.003412, not 0.0034119999999999997 (the loop shaper shows it)
+    return ([shaping.gain(gain), shaping.integrator()] + [shaping.real_zero(z) for z in zeros]
             + [shaping.real_pole(300.0), shaping.real_pole(300.0)])
 
 
