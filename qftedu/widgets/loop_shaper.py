@@ -6,6 +6,7 @@ import ipywidgets as widgets
 import numpy as np
 
 from .. import nichols, plotting, shaping, stability
+from . import _layout
 from ._base import Widget
 
 __all__ = ["LoopShaper", "ELEMENT_KINDS"]
@@ -22,6 +23,9 @@ ELEMENT_KINDS = {
     "complex zero": (shaping.complex_zero, [("wn", "log", 1e-2, 1e5, 1.0), ("zeta", "lin", 0.02, 2.0, 0.7)]),
     "notch": (shaping.notch, [("w", "log", 1e-2, 1e5, 10.0), ("depth_db", "lin", 1.0, 40.0, 10.0)]),
 }
+#: Each parameter's slider label: its symbol and unit.
+PARAM_LABELS = {"k": "k", "w": "ω (rad/s)", "phase_deg": "φ_max (deg)", "w_max": "ω_max (rad/s)",
+                "wn": "ω_n (rad/s)", "zeta": "ζ", "depth_db": "depth (dB)"}
 #: The log sliders' range (exponents of 10), the same for every parameter.
 LOG_RANGE = (-3.0, 7.0)
 
@@ -97,16 +101,16 @@ class LoopShaper(Widget):
 
         # controls
         self.kind = widgets.Dropdown(options=list(ELEMENT_KINDS), value="lead", description="element",
-                                     layout=widgets.Layout(width="200px"))
-        self.add = widgets.Button(description="add", layout=widgets.Layout(width="60px"))
-        self.remove = widgets.Button(description="remove", layout=widgets.Layout(width="70px"))
-        self.undo = widgets.Button(description="undo", layout=widgets.Layout(width="60px"))
-        self.export = widgets.Button(description="export K", layout=widgets.Layout(width="80px"))
-        self.selected = widgets.Dropdown(description="edit", layout=widgets.Layout(width="300px"))
+                                     layout=_layout.fit())
+        self.add = widgets.Button(description="add", layout=_layout.fit())
+        self.remove = widgets.Button(description="remove", layout=_layout.fit())
+        self.undo = widgets.Button(description="undo", layout=_layout.fit())
+        self.export = widgets.Button(description="export K", layout=_layout.fit())
+        self.selected = widgets.Dropdown(description="edit", layout=_layout.fit())
         # the selected element's parameters: a slider (log or linear) and a number box each, made
-        # anew for every selection (see _select), in this box
+        # anew for every selection (see _select), in the row after the element list
         self.sliders, self.texts = [], []
-        self._slots = widgets.HBox([], layout=widgets.Layout(flex_flow="row wrap"))
+        self._params = widgets.HBox([self.selected], layout=_layout.row())
         self.add.on_click(lambda b: self._add())
         self.remove.on_click(lambda b: self._remove())
         self.undo.on_click(lambda b: self._undo())
@@ -115,7 +119,7 @@ class LoopShaper(Widget):
         self._quiet = False
 
         # figure: bounds and U-contour once, then L0 and its design-frequency markers
-        axes = self._figure((9.6, 5.6), [["chart"]])
+        axes = self._figure(_layout.figsize((9.6, 5.6), (1880, 640)), [["chart"]])
         ax = self.ax = axes["chart"]
         plotting.nichols_chart(ax, phase_range=(-360, 0), mag_range_db=(-50, 60), labels=False)
         if self._extra.size:      # margin-only (and other extra) frequencies: thin, unlabelled
@@ -132,8 +136,8 @@ class LoopShaper(Widget):
                            for x in wd]
         ax.legend(loc="lower left", fontsize=6, ncol=3)
         self._animate(*self.loop_line.lines, self.dots, *self.dot_labels)
-        buttons = widgets.HBox([self.kind, self.add, self.remove, self.undo, self.export])
-        params = widgets.HBox([self.selected, self._slots], layout=widgets.Layout(flex_flow="row wrap"))
+        buttons = widgets.HBox([self.kind, self.add, self.remove, self.undo, self.export], layout=_layout.row())
+        params = self._params
         self._refresh_list(len(self.elements) - 1)
         self._finish([buttons, params], watch=[])
 
@@ -194,18 +198,19 @@ class LoopShaper(Widget):
             # slider is the fraction of the parameter's range; the number box shows the value
             value = float(e.params[name])
             log = widgets.FloatLogSlider(base=10, min=LOG_RANGE[0], max=LOG_RANGE[1], step=None, readout=False,
-                                         layout=widgets.Layout(width="230px"))
-            lin = widgets.FloatSlider(min=0, max=1, step=None, readout=False, layout=widgets.Layout(width="230px"))
+                                         layout=_layout.in_group(), style=_layout.LABEL_FITS)
+            lin = widgets.FloatSlider(min=0, max=1, step=None, readout=False, layout=_layout.in_group(),
+                                      style=_layout.LABEL_FITS)
             shown, hidden = (log, lin) if scale == "log" else (lin, log)
-            shown.value, shown.description = _to_slider(scale, lo, hi, value), name
+            shown.value, shown.description = _to_slider(scale, lo, hi, value), PARAM_LABELS.get(name, name)
             hidden.layout.display = "none"
-            text = widgets.FloatText(value=value, layout=widgets.Layout(width="90px"))
+            text = widgets.FloatText(value=value, layout=_layout.number())
             shown.observe(lambda c, k=k, w=shown: self._param_changed(k, c["new"], w), names="value")
             text.observe(lambda c, k=k, w=text: self._param_changed(k, c["new"], w), names="value")
             self.sliders.append((log, lin))
             self.texts.append(text)
-            slots.append(widgets.HBox([shown, text]))
-        self._slots.children = slots
+            slots.append(widgets.HBox([shown, text], layout=_layout.group()).add_class("qftedu-group"))
+        self._params.children = [self.selected] + slots
 
     def _param_changed(self, k, value, source):
         """A value from parameter ``k``'s slider or number box (``source``). Applied unless it
