@@ -6,6 +6,7 @@ picture a full draw of the same state shows), Pillow's PNG decoder, matplotlib's
 encoder, and counting the updates."""
 import asyncio
 import io
+from concurrent.futures import ThreadPoolExecutor
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -148,7 +149,9 @@ def test_updates_from_the_browser_are_coalesced(ipympl):
             await asyncio.sleep(0.001)
         await asyncio.sleep(3 * _base.FRAME_PERIOD)
 
-    asyncio.run(drag())
+    # in a thread of its own: under the browser tests the main thread already runs Playwright's loop
+    with ThreadPoolExecutor(1) as pool:
+        pool.submit(asyncio.run, drag()).result()
     assert 2 <= len(calls) <= 4 and calls[0] == pytest.approx(0.5) and calls[-1] == pytest.approx(2.0)
     assert w.Mp is not None and "k = 2" in w.readout.value
     calls.clear()

@@ -26,10 +26,10 @@ ROOT = Path(__file__).resolve().parents[2]
 OFFLINE = ["--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1"]
 
 
-@contextmanager
-def chromium(extra_flags=()):
-    """Debian's Chromium, launched by Playwright with :data:`servers.CHROMIUM_FLAGS` and
-    ``extra_flags`` (skips, or fails under QFTEDU_REQUIRE_BROWSER, without /usr/bin/chromium)."""
+@pytest.fixture(scope="session")
+def playwright():
+    """Playwright's sync API, one for the whole session (a second one cannot start while the first
+    runs its event loop); skips, or fails under QFTEDU_REQUIRE_BROWSER, without /usr/bin/chromium."""
     if not Path(servers.CHROMIUM).exists():
         msg = f"{servers.CHROMIUM} is missing (apt-get install -y chromium)"
         if os.environ.get("QFTEDU_REQUIRE_BROWSER", "") not in ("", "0"):
@@ -38,11 +38,18 @@ def chromium(extra_flags=()):
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
-        b = p.chromium.launch(executable_path=servers.CHROMIUM, args=servers.CHROMIUM_FLAGS + list(extra_flags))
-        try:
-            yield b
-        finally:
-            b.close()
+        yield p
+
+
+@contextmanager
+def chromium(playwright, extra_flags=()):
+    """Debian's Chromium, launched by Playwright with :data:`servers.CHROMIUM_FLAGS` and
+    ``extra_flags``."""
+    b = playwright.chromium.launch(executable_path=servers.CHROMIUM, args=servers.CHROMIUM_FLAGS + list(extra_flags))
+    try:
+        yield b
+    finally:
+        b.close()
 
 
 @contextmanager
@@ -58,15 +65,15 @@ def new_page(browser):
 
 
 @pytest.fixture(scope="session")
-def browser():
-    with chromium() as b:
+def browser(playwright):
+    with chromium(playwright) as b:
         yield b
 
 
 @pytest.fixture(scope="session")
-def offline_browser():
+def offline_browser(playwright):
     """Chromium that resolves no host but 127.0.0.1 (:data:`OFFLINE`): the static site's tests."""
-    with chromium(OFFLINE) as b:
+    with chromium(playwright, OFFLINE) as b:
         yield b
 
 
