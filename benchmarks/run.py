@@ -94,6 +94,45 @@ def widget_redraws_per_s():
     return min(r["redraws_per_s"] for r in _widget_speed().values())
 
 
+_GRADING_SPEED = {}
+
+
+def _grading_speed() -> dict:
+    """The grader's speed (benchmarks/grading_speed.py), measured once for the benchmarks below;
+    the figures are printed and written to benchmarks/grading_speed.json."""
+    if not _GRADING_SPEED:
+        from grading_speed import measure, table
+
+        _GRADING_SPEED.update(measure())
+        print(table(_GRADING_SPEED), flush=True)
+        (ROOT / "benchmarks" / "grading_speed.json").write_text(json.dumps(_GRADING_SPEED, indent=2) + "\n")
+    return _GRADING_SPEED
+
+
+@bench("grading_s_per_submission", "s", "<= 3 x grading_floor_s")
+def grading_s_per_submission():
+    """Grading a correct submission of exercise 06 with --jobs 1 (a worker already started), in the sandbox."""
+    return _grading_speed()["per_submission_s"]
+
+
+@bench("grading_floor_s", "s")
+def grading_floor_s():
+    """The floor, measured in the same run: a fresh Jupyter kernel started and `import qftedu` run in it."""
+    return _grading_speed()["floor_s"]
+
+
+@bench("grading_vs_floor", "ratio", "<= 3")
+def grading_vs_floor():
+    """grading_s_per_submission / grading_floor_s."""
+    return _grading_speed()["ratio"]
+
+
+@bench("grading_class_200_jobs2_min", "min")
+def grading_class_200_jobs2_min():
+    """A class of 200 correct submissions of exercise 06 with --jobs 2, from a run of 12 (start + rate)."""
+    return _grading_speed()["class_200_jobs2_min"]
+
+
 # ---- the core -----------------------------------------------------------------------------------
 @bench("bounds_vs_numpy_pass", "ratio", "<= 10")
 def bounds_vs_numpy_pass():

@@ -1,9 +1,9 @@
 """Release and grading (qftedu.grading), on every exercise: the source gets full marks, its released
-version gets zero and keeps nothing of the solutions, a submission with an answer that raises and
-one that loops forever get partial marks within the timeout, a corrupted file gets its row with a
-reason, and an instructor's extra test counts."""
+version gets zero and keeps nothing of the solutions, a submission whose first answer raises and
+whose second is missing gets the rest, a corrupted file gets its row with a reason; an answer that
+loops forever is interrupted and costs only its question; an instructor's extra test counts.
+(tests/test_grading_sandbox.py grades the cheats.)"""
 import csv
-import json
 import subprocess
 import sys
 from pathlib import Path
@@ -34,12 +34,12 @@ def _solutions(nb):
     return out
 
 
-def _broken(src, path):
-    """The source with its first answer raising and its second looping forever."""
+def _broken(src, path, second="pass\n"):
+    """The source with its first answer raising and its second replaced by ``second``."""
     nb = nbformat.read(src, as_version=4)
     answers = [c for c in nb.cells if c.metadata.get("nbgrader", {}).get("solution") and c.cell_type == "code"]
     answers[0].source = "raise ValueError('a student bug')\n"
-    answers[1].source = "while True:\n    pass\n"
+    answers[1].source = second
     nbformat.write(nb, path)
     return path
 
@@ -71,33 +71,39 @@ def test_release_and_grade(exercise, tmp_path):
     broken = _broken(exercise, tmp_path / "broken.ipynb")
     out = tmp_path / "grades.csv"
     res = subprocess.run([sys.executable, "-m", "qftedu.grading", "grade", str(exercise), str(exercise), str(released),
-                          str(corrupt), "--out", str(out), "--timeout", str(TIMEOUT), "--jobs", "2"],
+                          str(broken), str(corrupt), "--out", str(out), "--timeout", str(TIMEOUT), "--jobs", "2"],
                          capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr[-2000:]
-    out2 = tmp_path / "grades-broken.csv"
-    res = subprocess.run([sys.executable, "-m", "qftedu.grading", "grade", str(exercise), str(broken),
-                          "--out", str(out2), "--timeout", str(SHORT)], capture_output=True, text=True, timeout=900)
-    assert res.returncode == 0, res.stderr[-2000:]
     rows = _rows(out)
-    rows.insert(2, _rows(out2)[0])
     assert [r["submission"] for r in rows] == [str(exercise), str(released), str(broken), str(corrupt)]
     assert list(rows[0].keys()) == ["submission", *[q for q, _ in qs], "total", "max"]
     full, zero, part, bad = rows
     assert float(full["total"]) == total == float(full["max"])
     assert float(zero["total"]) == 0
-    assert 0 < float(part["total"]) <= total - qs[0][1] - qs[1][1]
+    assert float(part["total"]) == total - qs[0][1] - qs[1][1]
     assert float(part[qs[0][0]]) == 0 and float(part[qs[1][0]]) == 0
     assert float(bad["total"]) == 0
     feedback = (tmp_path / "feedback")
     fb = {p.name: p.read_text() for p in feedback.glob("*.txt")}
     assert any("unreadable notebook" in t for t in fb.values())
-    assert any("Timeout" in t for t in fb.values()) and any("a student bug" in t for t in fb.values())
+    assert any("a student bug" in t for t in fb.values())
     # the released notebook: its setup runs; only its (stubbed) answers and so its tests fail
     rel_fb = [t for name, t in fb.items() if name.endswith(f"release_{exercise.stem}.txt")]
     assert len(rel_fb) == 1
     lines = rel_fb[0].splitlines()[1:]
     assert all(ln.startswith("answer") and "NotImplementedError" in ln or ln.split(":")[0].endswith(("test", "_test"))
                or "0/" in ln for ln in lines), lines
+
+
+def test_an_answer_that_loops_forever_costs_only_its_question(tmp_path):
+    exercise = ROOT / "exercises" / "02-nichols-chart.ipynb"
+    qs = grading.questions(nbformat.read(exercise, as_version=4))
+    broken = _broken(exercise, tmp_path / "loops.ipynb", second="while True:\n    pass\n")
+    g = grading.grade_notebook(exercise, broken, timeout=SHORT)
+    assert g.scores[qs[0][0]] == 0 and g.scores[qs[1][0]] == 0
+    assert g.total == sum(p for _, p in qs) - qs[0][1] - qs[1][1]
+    text = "\n".join(g.feedback)
+    assert "ran past" in text and "interrupted" in text and "a student bug" in text
 
 
 def test_extra_tests_and_tampered_tests(tmp_path):

@@ -8,37 +8,48 @@ around the tests students do not see in test cells.
 * :func:`release` writes the student version: each solution replaced by a stub
   (``raise NotImplementedError()`` in code, "YOUR ANSWER HERE" in Markdown), hidden tests removed,
   outputs cleared.
-* :func:`grade` runs each submission in a fresh kernel: the exercise's own cells (setup, and the
-  test cells with their hidden tests, so that editing a test in a submission changes nothing) with
-  the student's answer cells, matched by grade id. Each test cell that runs without error earns its
-  points. An answer that raises, or a cell that runs past the timeout (the kernel is interrupted),
-  costs only the questions that depend on it; a kernel that dies costs the rest of that notebook; an
-  unreadable notebook gets a row of zeros with the reason. Instructors may add tests of their own
-  (``extra_tests``: a folder of ``<grade_id>.py`` files appended to the test cell of that id, or
-  ``<exercise>/<grade_id>.py``).
+* :func:`grade` grades a class. Student code never runs in the process that decides the marks:
+  each submission's cells (its answers and any cells it added, in its order, after the exercise's
+  own setup) run in a sandbox (:mod:`~qftedu.grading.sandbox`: no network, no other process, no
+  file of the course, limits on time, memory and output), and only each question's answers leave
+  it, as plain data (:mod:`~qftedu.grading.wire`). The exercise's tests, hidden ones and an
+  instructor's extra tests (``extra_tests``: a folder of ``<grade_id>.py`` files, or
+  ``<exercise>/<grade_id>.py``) run on those answers in a clean process
+  (:mod:`~qftedu.grading._examiner`). A question earns its points when its tests raise nothing.
+  The exercise's setup runs once per worker (:mod:`~qftedu.grading.worker`), not per submission.
+  A cell past the timeout is interrupted and fails; one that ignores the interrupt is killed with
+  everything it started, and the questions after it get nothing. Each submission's CSV row and
+  feedback are written, atomically, as soon as it is graded; ``resume`` skips those already in the
+  CSV. Feedback says per question passed or failed and the self-check's message, never a hidden
+  test's text. An unreadable notebook, or one of another exercise, gets a row of zeros and the reason.
 
 Command line: ``python -m qftedu.grading release|grade ...`` (see ``--help``).
 """
 from __future__ import annotations
 
 import csv
+import io
+import os
+import queue
 import re
-from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+import tempfile
+import threading
 from pathlib import Path
 
 import nbformat
 
-__all__ = ["release", "release_notebook", "grade", "grade_notebook", "Grade", "questions"]
+from .exercise import HIDDEN as _HIDDEN
+from .exercise import Exercise, WrongExercise
+from .exercise import meta as _meta
+from .sandbox import NoSandboxWarning
+from .worker import GRACE, Grade, Limits, Worker
+
+__all__ = ["release", "release_notebook", "grade", "grade_notebook", "Grade", "Limits", "questions", "Exercise",
+           "WrongExercise", "NoSandboxWarning", "GRACE"]
 
 _SOLUTION = re.compile(r"^[ \t]*### BEGIN SOLUTION[^\n]*\n.*?^[ \t]*### END SOLUTION[^\n]*(\n|$)", re.S | re.M)
-_HIDDEN = re.compile(r"^[ \t]*### BEGIN HIDDEN TESTS[^\n]*\n.*?^[ \t]*### END HIDDEN TESTS[^\n]*(\n|$)", re.S | re.M)
 _CODE_STUB = "# YOUR CODE HERE\nraise NotImplementedError()\n"
 _TEXT_STUB = "YOUR ANSWER HERE\n"
-
-
-def _meta(cell) -> dict:
-    return cell.get("metadata", {}).get("nbgrader", {}) or {}
 
 
 def questions(nb) -> list:
@@ -93,143 +104,102 @@ def release(sources, out_dir) -> list:
     return written
 
 
-@dataclass
-class Grade:
-    """One submission's marks: ``scores`` by grade id, ``max`` by grade id, ``feedback`` lines,
-    and ``reason`` if it could not be graded at all."""
-
-    submission: str
-    scores: dict = field(default_factory=dict)
-    max: dict = field(default_factory=dict)
-    feedback: list = field(default_factory=list)
-    reason: str = ""
-
-    @property
-    def total(self) -> float:
-        return sum(self.scores.values())
-
-    @property
-    def max_total(self) -> float:
-        return sum(self.max.values())
-
-
-def _extra(extra_tests, exercise: Path, grade_id: str) -> str:
-    if extra_tests is None:
-        return ""
-    base = Path(extra_tests)
-    for p in (base / exercise.stem / f"{grade_id}.py", base / f"{grade_id}.py"):
-        if p.is_file():
-            return "\n" + p.read_text()
-    return ""
-
-
-def _error_summary(outputs, timeout=None) -> str:
-    for o in outputs:
-        if o.get("output_type") == "error" and o.get("ename") == "KeyboardInterrupt" and timeout is not None:
-            return f"Timeout: the cell ran past {timeout:g} s and was interrupted"
-        if o.get("output_type") == "error":
-            ev = str(o.get("evalue", "")).strip().splitlines()
-            return f"{o.get('ename', 'Error')}: {ev[0][:200] if ev else ''}".rstrip(": ")
-    return ""
-
-
-def grade_notebook(exercise, submission, timeout: float = 60.0, extra_tests=None, kernel_name: str = "python3") -> Grade:
-    """Grade one submission (a path) against its exercise source (a path). Never raises for a
-    student's mistake: errors become zeros and feedback."""
-    from nbclient import NotebookClient
-    from nbclient.exceptions import DeadKernelError
-
-    exercise, submission = Path(exercise), Path(submission)
-    source = nbformat.read(exercise, as_version=4)
-    qs = questions(source)
-    g = Grade(submission.name, {q: 0.0 for q, _ in qs}, dict(qs))
+def _atomic_write(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix="." + path.name + ".")
     try:
-        student = nbformat.read(submission, as_version=4)
-    except Exception as err:   # unreadable JSON, not a notebook, missing file
-        g.reason = f"unreadable notebook: {type(err).__name__}: {str(err).splitlines()[0][:200] if str(err) else ''}"
-        g.feedback.append(g.reason)
-        return g
-    answers = {}
-    for cell in student.get("cells", []):
-        m = _meta(cell)
-        if m.get("solution") and "grade_id" in m:
-            answers[m["grade_id"]] = cell.get("source", "")
-    # the notebook to run: the exercise's cells, with the student's answers in the answer cells
-    run = nbformat.reads(nbformat.writes(source), as_version=4)
-    missing = []
-    for cell in run.cells:
-        m = _meta(cell)
-        if cell.cell_type == "code":
-            cell.outputs, cell.execution_count = [], None
-        if m.get("solution"):
-            if m["grade_id"] in answers:
-                cell.source = answers[m["grade_id"]]
-            else:
-                cell.source = "raise NotImplementedError('answer cell missing from the submission')\n"
-                missing.append(m["grade_id"])
-        elif m.get("grade") and cell.cell_type == "code":
-            cell.source = cell.source + _extra(extra_tests, exercise, m["grade_id"])
-    client = NotebookClient(run, timeout=timeout, kernel_name=kernel_name, allow_errors=True,
-                            interrupt_on_timeout=True,
-                            error_on_timeout={"ename": "Timeout", "evalue": f"the cell ran past {timeout:g} s and was interrupted",
-                                              "traceback": []},
-                            resources={"metadata": {"path": str(exercise.parent)}})
-    died = ""
+        with os.fdopen(fd, "w", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def _feedback_name(label: str) -> str:
+    return (re.sub(r"[^A-Za-z0-9._-]+", "_", str(Path(label).with_suffix("")).strip("./")) or "submission") + ".txt"
+
+
+def grade_notebook(exercise, submission, timeout: float = 60.0, extra_tests=None, sandbox: str = "auto",
+                   memory: int = 2 * 2 ** 30) -> Grade:
+    """Grade one submission (a path) against its exercise source (a path), in a worker of its own.
+    Never raises for anything the submission does: errors become zeros and feedback."""
+    worker = Worker(Exercise.read(exercise, extra_tests), sandbox, Limits(timeout=timeout, memory=memory))
     try:
-        client.execute()
-    except DeadKernelError as err:
-        died = f"the kernel died ({err}); later questions were not run"
-    except Exception as err:   # a kernel that cannot start, a broken client: grade what ran
-        died = f"execution stopped: {type(err).__name__}: {err}"
-    if missing:
-        g.feedback.append("answer cells missing from the submission: " + ", ".join(missing))
-    for cell in run.cells:
-        m = _meta(cell)
-        if m.get("solution") and cell.cell_type == "code":
-            err = _error_summary(cell.get("outputs", []), timeout)
-            if err:
-                g.feedback.append(f"answer {m['grade_id']}: {err}")
-        if not (m.get("grade") and not m.get("solution") and cell.cell_type == "code"):
-            continue
-        q = m["grade_id"]
-        ran = cell.get("execution_count") is not None
-        err = _error_summary(cell.get("outputs", []), timeout)
-        if ran and not err:
-            g.scores[q] = g.max[q]
-            g.feedback.append(f"{q}: {g.max[q]:g}/{g.max[q]:g} passed")
-        else:
-            why = err or ("not run: " + died if died else "not run")
-            g.feedback.append(f"{q}: 0/{g.max[q]:g} {why}")
-    if died:
-        g.feedback.append(died)
-    return g
+        return worker.grade(Path(submission), str(submission))
+    finally:
+        worker.close()
 
 
 def grade(exercise, submissions, out_csv, timeout: float = 60.0, extra_tests=None, feedback_dir=None,
-          jobs: int = 1) -> list:
+          jobs: int = 1, sandbox: str = "auto", memory: int = 2 * 2 ** 30, resume: bool = False) -> list:
     """Grade every submission; write the CSV (``submission`` as given, one column per question,
     ``total``, ``max``) and a feedback file per submission (default: a ``feedback`` folder beside
-    the CSV, named after the submission's path). ``jobs`` kernels run at once."""
-    exercise = Path(exercise)
-    source = nbformat.read(exercise, as_version=4)
-    qs = [q for q, _ in questions(source)]
-    if not qs:
-        raise ValueError(f"{exercise}: no graded cells (nbgrader metadata with grade: true)")
+    the CSV, named after the submission's path). ``jobs`` workers grade at once. The CSV and each
+    feedback file are rewritten atomically after every submission, in the order given; with
+    ``resume`` the submissions the CSV already has are kept and not graded again. Returns the
+    :class:`Grade` of each submission graded now."""
+    ex = Exercise.read(exercise, extra_tests)
+    qs = list(ex.questions)
     out_csv = Path(out_csv)
     out_csv.parent.mkdir(parents=True, exist_ok=True)
     fb_dir = Path(feedback_dir) if feedback_dir else out_csv.parent / "feedback"
     fb_dir.mkdir(parents=True, exist_ok=True)
     labels = [str(s) for s in submissions]
-    with ThreadPoolExecutor(max_workers=max(1, int(jobs))) as pool:   # each kernel is its own process
-        grades = list(pool.map(lambda s: grade_notebook(exercise, s, timeout=timeout, extra_tests=extra_tests),
-                               map(Path, submissions)))
-    with out_csv.open("w", newline="") as fh:
-        writer = csv.writer(fh)
-        writer.writerow(["submission", *qs, "total", "max"])
-        for label, g in zip(labels, grades):
-            g.submission = label
-            writer.writerow([label, *[f"{g.scores.get(q, 0):g}" for q in qs], f"{g.total:g}", f"{g.max_total:g}"])
-            lines = [f"{exercise.name} — {label}: {g.total:g} / {g.max_total:g}", *g.feedback]
-            name = re.sub(r"[^A-Za-z0-9._-]+", "_", str(Path(label).with_suffix("")).strip("./")) or "submission"
-            (fb_dir / f"{name}.txt").write_text("\n".join(lines) + "\n")
-    return grades
+    header = ["submission", *qs, "total", "max"]
+    rows = {}
+    if resume and out_csv.exists():
+        with out_csv.open(newline="") as fh:
+            reader = csv.reader(fh)
+            old = next(reader, None)
+            if old != header:
+                raise ValueError(f"{out_csv}: its columns {old} are not this exercise's {header}; cannot resume")
+            rows = {r[0]: r for r in reader if r and len(r) == len(header)}
+    todo = [(i, label) for i, label in enumerate(labels) if label not in rows]
+    lock = threading.Lock()
+    graded = {}
+
+    def record(g: Grade) -> None:
+        row = [g.submission, *[f"{g.scores.get(q, 0):g}" for q in qs], f"{g.total:g}", f"{g.max_total:g}"]
+        lines = [f"{ex.path.name} — {g.submission}: {g.total:g} / {g.max_total:g}", *g.feedback]
+        with lock:
+            _atomic_write(fb_dir / _feedback_name(g.submission), "\n".join(lines) + "\n")
+            rows[g.submission] = row
+            buf = io.StringIO()
+            writer = csv.writer(buf)
+            writer.writerow(header)
+            writer.writerows(rows[label] for label in labels if label in rows)
+            _atomic_write(out_csv, buf.getvalue())
+
+    work = queue.Queue()
+    for item in todo:
+        work.put(item)
+    errors = []
+    n = max(1, min(int(jobs), len(todo) or 1))
+    workers = [Worker(ex, sandbox, Limits(timeout=timeout, memory=memory), warm=len(todo) >= 3 * n) for _ in range(n)]
+
+    def run(worker: Worker) -> None:
+        try:
+            while not errors:
+                try:
+                    i, label = work.get_nowait()
+                except queue.Empty:
+                    return
+                g = worker.grade(Path(label), label)
+                graded[i] = g
+                record(g)
+        except BaseException as err:        # the grader's own failure (a setup that fails, a full disk)
+            errors.append(err)
+        finally:
+            worker.close()
+
+    threads = [threading.Thread(target=run, args=(w,), daemon=True) for w in workers]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    if errors:
+        raise errors[0]
+    return [graded[i] for i in sorted(graded)]
