@@ -507,6 +507,9 @@ def _climb(f, X, h0: float = 1 / 16, h_min: float = 1e-8, iters: int = 600):
     return X, fx
 
 
+#: Elements (questions × candidates × 2) of the largest array a round of polishing holds at once.
+_CHUNK = 2 ** 22
+
 #: The questions a local search asks of a plant's forbidden intervals [lo, hi] (dB, (n, 2)) about a
 #: value v (dB): how high a band starting at or below v reaches (a gap's lower edge), how low (as
 #: minus its start) a band reaching at or above v starts (the upper edge), and how deep inside a
@@ -587,15 +590,18 @@ def _polish(family, phases, rows, Xc):
         starts, owner = [], []
         for r in gaps:   # each question's best candidates, a row's questions of a kind at once
             for k in range(3):
-                j = np.flatnonzero((q_row == r) & (q_kind == k))
+                j_all = np.flatnonzero((q_row == r) & (q_kind == k))
                 Xr, lo_r, hi_r = cand[r]
-                score = _QUESTIONS[k](lo_r[None], hi_r[None], q_val[j][:, None, None])
-                score = np.where(np.isnan(score), -np.inf, score)
-                top = (np.argpartition(-score, STARTS - 1, axis=1)[:, :STARTS] if score.shape[1] > STARTS
-                       else np.argsort(-score, axis=1))
-                fine = np.isfinite(np.take_along_axis(score, top, axis=1))
-                starts.append(Xr[top[fine]])
-                owner.append(np.broadcast_to(j[:, None], top.shape)[fine])
+                step = max(1, _CHUNK // max(1, lo_r.size))     # questions × candidates × 2 held at once
+                for c in range(0, j_all.size, step):
+                    j = j_all[c:c + step]
+                    score = _QUESTIONS[k](lo_r[None], hi_r[None], q_val[j][:, None, None])
+                    score = np.where(np.isnan(score), -np.inf, score)
+                    top = (np.argpartition(-score, STARTS - 1, axis=1)[:, :STARTS] if score.shape[1] > STARTS
+                           else np.argsort(-score, axis=1))
+                    fine = np.isfinite(np.take_along_axis(score, top, axis=1))
+                    starts.append(Xr[top[fine]])
+                    owner.append(np.broadcast_to(j[:, None], top.shape)[fine])
         owner = np.concatenate(owner)
 
         def f(Y, searches):
