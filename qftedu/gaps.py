@@ -507,9 +507,6 @@ def _climb(f, X, h0: float = 1 / 16, h_min: float = 1e-8, iters: int = 600):
     return X, fx
 
 
-#: Elements (questions × candidates × 2) of the largest array a round of polishing holds at once.
-_CHUNK = 2 ** 22
-
 #: The questions a local search asks of a plant's forbidden intervals [lo, hi] (dB, (n, 2)) about a
 #: value v (dB): how high a band starting at or below v reaches (a gap's lower edge), how low (as
 #: minus its start) a band reaching at or above v starts (the upper edge), and how deep inside a
@@ -520,6 +517,65 @@ _QUESTIONS = (
     lambda lo, hi, v: np.max(np.where(hi >= v, -lo, -np.inf), axis=-1),
     lambda lo, hi, v: np.max(np.where(np.isnan(lo), -np.inf, np.minimum(v - lo, hi - v)), axis=-1),
 )
+
+
+def _prefix_top(key, order_by, owner, k: int):
+    """For each prefix of the entries sorted by ``order_by``: the indices (into the unsorted entries)
+    of the entries with the ``k`` largest ``key`` among them, one per ``owner`` (its best), −1
+    where fewer; (n + 1, k), row m for the first m entries."""
+    order = np.argsort(order_by, kind="stable")
+    best = np.full((order.size + 1, k), -1)
+    vals, idx = [], []
+    for m, e in enumerate(order, start=1):
+        if owner[e] in (owner[i] for i in idx):
+            j = next(j for j, i in enumerate(idx) if owner[i] == owner[e])
+            if key[e] <= vals[j]:
+                best[m, :len(idx)] = idx
+                continue
+            del vals[j], idx[j]
+        if len(idx) < k or key[e] > vals[-1]:
+            pos = sum(v >= key[e] for v in vals)
+            vals.insert(pos, key[e])
+            idx.insert(pos, e)
+            del vals[k:], idx[k:]
+        best[m, :len(idx)] = idx
+    return order, best
+
+
+def _best_starts(kind: int, lo, hi, values):
+    """The candidates (rows of lo, hi: (c, 2) intervals, dB, NaN where absent) to start the local
+    searches of question ``kind`` (see :data:`_QUESTIONS`) from, for each value (dB): the STARTS
+    with the best answers, found without the (values × candidates) table. Kind 0 ranks the
+    intervals that start at or below v by their top, kind 1 those that reach v or above by their
+    bottom (both exact); kind 2 (how deep inside a band v lies; v sits in a gap of these very
+    intervals, so every interval lies below or above it) takes the best of both rankings by its own
+    score. Returns (indices (q, STARTS), whether each is a real candidate)."""
+    values = np.asarray(values, dtype=float)
+    flat_lo, flat_hi = lo.ravel(), hi.ravel()
+    real = np.flatnonzero(~np.isnan(flat_lo) & ~np.isnan(flat_hi))
+    if not real.size:
+        return np.zeros((values.size, STARTS), dtype=int), np.zeros((values.size, STARTS), dtype=bool)
+    L, H, owner = flat_lo[real], flat_hi[real], real // lo.shape[1]
+    picks = []
+    if kind in (0, 2):   # entries with L <= v: a prefix of the order by L; the largest H among them
+        order, best = _prefix_top(H, L, owner, STARTS)
+        picks.append(best[np.searchsorted(L[order], values, side="right")])
+    if kind in (1, 2):   # entries with H >= v: a prefix of the order by -H; the largest -L among them
+        order, best = _prefix_top(-L, -H, owner, STARTS)
+        picks.append(best[np.searchsorted(-H[order], -values, side="right")])
+    top = np.concatenate(picks, axis=1)
+    if kind == 2 and top.size:   # the best STARTS of both rankings by the depth score itself, once each
+        e = np.where(top >= 0, top, 0)
+        score = np.where(top >= 0, np.minimum(values[:, None] - L[e], H[e] - values[:, None]), -np.inf)
+        top = np.take_along_axis(top, np.argsort(-score, axis=1, kind="stable"), axis=1)
+        who = np.where(top >= 0, owner[np.where(top >= 0, top, 0)], -1)
+        again = np.zeros(top.shape, dtype=bool)
+        for c in range(1, top.shape[1]):
+            again[:, c] = np.any(who[:, :c] == who[:, c:c + 1], axis=1)
+        top = np.where(again, -1, top)
+        top = np.take_along_axis(top, np.argsort(top < 0, axis=1, kind="stable"), axis=1)[:, :STARTS]
+    fine = top >= 0
+    return np.where(fine, real[np.where(fine, top, 0)] // lo.shape[1], 0), fine
 
 
 class _PointFamily:
@@ -590,18 +646,11 @@ def _polish(family, phases, rows, Xc):
         starts, owner = [], []
         for r in gaps:   # each question's best candidates, a row's questions of a kind at once
             for k in range(3):
-                j_all = np.flatnonzero((q_row == r) & (q_kind == k))
+                j = np.flatnonzero((q_row == r) & (q_kind == k))
                 Xr, lo_r, hi_r = cand[r]
-                step = max(1, _CHUNK // max(1, lo_r.size))     # questions × candidates × 2 held at once
-                for c in range(0, j_all.size, step):
-                    j = j_all[c:c + step]
-                    score = _QUESTIONS[k](lo_r[None], hi_r[None], q_val[j][:, None, None])
-                    score = np.where(np.isnan(score), -np.inf, score)
-                    top = (np.argpartition(-score, STARTS - 1, axis=1)[:, :STARTS] if score.shape[1] > STARTS
-                           else np.argsort(-score, axis=1))
-                    fine = np.isfinite(np.take_along_axis(score, top, axis=1))
-                    starts.append(Xr[top[fine]])
-                    owner.append(np.broadcast_to(j[:, None], top.shape)[fine])
+                top, fine = _best_starts(k, lo_r, hi_r, q_val[j])
+                starts.append(Xr[top[fine]])
+                owner.append(np.broadcast_to(j[:, None], top.shape)[fine])
         owner = np.concatenate(owner)
 
         def f(Y, searches):
