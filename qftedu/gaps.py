@@ -106,6 +106,15 @@ def _row_gaps(lo, hi):
     return r, lower[r, j], upper[r, j]
 
 
+def _merged(lo, hi, more_lo, more_hi):
+    """One row's bands (lo, hi: 1-D, dB) with the intervals (more_lo, more_hi) added: the union, as
+    1-D arrays of the bands that remain (no NaN)."""
+    from .bounds import _union
+
+    s, e = (v[0] for v in _union(np.r_[lo, np.ravel(more_lo)][None, :], np.r_[hi, np.ravel(more_hi)][None, :]))
+    return s[~np.isnan(s)], e[~np.isnan(e)]
+
+
 def gaps_at(bs, i: int):
     """The gaps of frequency index ``i`` of the bound set ``bs``: arrays (phase deg, lower edge dB,
     upper edge dB), one entry per allowed stretch of |L0| between two forbidden bands."""
@@ -615,7 +624,6 @@ def _polish(family, phases, rows, Xc):
     and the rows asked again, until a round moves no edge of a row by more than EDGE_TOL_DB (the
     row's gaps are confirmed) or ROUNDS ran (not confirmed). All rows' searches run together.
     Returns (rows, found (normalised parameters (m, p)), confirmed (bool per row))."""
-    from .bounds import _union
 
     phases = np.asarray(phases, dtype=float)
     rows, n = list(rows), len(rows)
@@ -672,8 +680,7 @@ def _polish(family, phases, rows, Xc):
             mine = new_row == r
             nlo, nhi = family.intervals(Pn[mine], np.full(np.count_nonzero(mine), phases[r]))
             s, e = rows[r]
-            s2, e2 = (v[0] for v in _union(np.r_[s, nlo.ravel()][None, :], np.r_[e, nhi.ravel()][None, :]))
-            s2, e2 = s2[~np.isnan(s2)], e2[~np.isnan(e2)]
+            s2, e2 = _merged(s, e, nlo, nhi)
             _, na, nb = _row_gaps(s2[None, :], e2[None, :])
             rows[r] = (s2, e2)
             if na.size == ga.size and np.all(np.abs(na - ga) <= EDGE_TOL_DB) and np.all(np.abs(nb - gb) <= EDGE_TOL_DB):
@@ -755,8 +762,7 @@ def _refine_frequency(bs, tpl, i, r, samples, levels, rtol, options, check):
             for k, (s, e), ok_k in zip(ks, polished, sure):
                 _, ga, gb = _row_gaps(s[None, :], e[None, :])
                 if not ok_k:   # closed, to be safe
-                    s, e = (v[0] for v in _union(np.r_[s, ga][None, :], np.r_[e, gb][None, :]))
-                    s, e = s[~np.isnan(s)], e[~np.isnan(e)]
+                    s, e = _merged(s, e, ga, gb)
                 (check.kept if ok_k else check.unconfirmed).extend(
                     (w, float(ph[active[k]]), float(a), float(b)) for a, b in zip(ga, gb))
                 out_lo[active[k]], out_hi[active[k]] = s, e
@@ -770,11 +776,11 @@ def _refine_frequency(bs, tpl, i, r, samples, levels, rtol, options, check):
             # (the sampling error left is about that or less); an unconfirmed one is closed
             a = np.r_[cur[1][bad], cur[1][good], cur[2][good] - move[good, 1]]
             b = np.r_[cur[2][bad], cur[1][good] + move[good, 0], cur[2][good]]
-            s, e = (v[0] for v in _union(np.r_[lo[k], a][None, :], np.r_[hi[k], b][None, :]))
+            s, e = _merged(lo[k], hi[k], a, b)
             kept = _row_gaps(s[None, :], e[None, :])
             check.kept.extend((w, float(ph[active[k]]), float(a), float(b)) for a, b in zip(kept[1], kept[2]))
             check.unconfirmed.extend((w, float(ph[active[k]]), float(a), float(b)) for a, b in zip(cur[1][bad], cur[2][bad]))
-            out_lo[active[k]], out_hi[active[k]] = s[~np.isnan(s)], e[~np.isnan(e)]
+            out_lo[active[k]], out_hi[active[k]] = s, e
         if not moving.any():
             break
         sel = moving[cur[0]]
