@@ -364,11 +364,7 @@ class BoundSet:
             for p, a, b in zip(todo.tolist(), lo, hi):
                 cache[(i, p)] = (a, b)
         rows = [cache[(i, p)] for p in phases.tolist()]
-        k = max(len(a) for a, _ in rows)
-        lo, hi = np.full((len(rows), k), np.nan), np.full((len(rows), k), np.nan)
-        for j, (a, b) in enumerate(rows):
-            lo[j, :len(a)], hi[j, :len(b)] = a, b
-        return lo, hi
+        return _padded([a for a, _ in rows], [b for _, b in rows])
 
     def clearance_db(self, L0) -> np.ndarray:
         """Signed distance in dB from each nominal-loop value to the nearest band edge along its
@@ -620,6 +616,16 @@ _POINT_SPECS = {
     "control effort": (lambda W, p: (W * W - 1.0 / (p * p), 2.0 * W * W * np.ones_like(p), np.full_like(p, W * W)),
                        lambda L, p, p0, L0: np.abs(L0 / p0 / (1 + L))),
 }
+
+
+def _padded(los, his):
+    """Rows of bands of different lengths (lists of 1-D arrays, dB) as NaN-padded arrays (rows, k)."""
+    k = max(1, max((len(a) for a in los), default=1))
+    lo = np.full((len(los), k), np.nan)
+    hi = np.full((len(his), k), np.nan)
+    for j, (a, b) in enumerate(zip(los, his)):
+        lo[j, :len(a)], hi[j, :len(b)] = a, b
+    return lo, hi
 
 
 def _point_intervals(kind, W, p, p0, phase_deg):

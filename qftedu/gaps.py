@@ -700,7 +700,7 @@ def _refine_frequency(bs, tpl, i, r, samples, levels, rtol, options, check):
     Per-point specs (margin, sensitivity, disturbance, effort) are unions over the plants, so each
     level adds the bands of its new plants alone to the rows' bands; the tracking spread couples
     every pair of plants, so it is recomputed on the whole refined template."""
-    from .bounds import _union
+    from .bounds import _padded, _union
     from .uncertainty import Template
 
     w, ph = float(bs.w[i]), bs.phases[r]
@@ -803,12 +803,3 @@ def _refine_frequency(bs, tpl, i, r, samples, levels, rtol, options, check):
             check.closed.append((w, float(ph[j]), float(a), float(b)))
     return out_lo, out_hi, extra, n, level
 
-
-def _padded(los, his):
-    """Rows of different lengths as NaN-padded arrays (rows, k)."""
-    k = max(1, max(len(a) for a in los))
-    lo = np.full((len(los), k), np.nan)
-    hi = np.full((len(his), k), np.nan)
-    for j, (a, b) in enumerate(zip(los, his)):
-        lo[j, :len(a)], hi[j, :len(b)] = a, b
-    return lo, hi

@@ -336,3 +336,28 @@ def test_critical_fill_of_a_piece_beyond_180_degrees_of_relative_phase():
     rng = np.random.default_rng(14)
     assert agree_away_from_edges(b, tpl, lambda i, L0: brute("margin", tpl, i, L0, 1.2), rng, n=3000,
                                  edge_db=0.1, grids=(True,)) > 2000
+
+
+def test_bands_off_grid_are_the_bands_computed_fresh(monkeypatch):
+    """The off-grid band cache (BoundSet._bands_off_grid) answers what a fresh computation at those
+    phases gives: for repeated, unsorted and duplicate phases, at every frequency, across a cache
+    that fills and is cleared, and on a bound set that never cached anything."""
+    from qftedu.cases import horowitz
+
+    tpl = horowitz.plant.template(horowitz.frequencies, "edges", n=6)
+    cached = bounds.margin(tpl, 1.2)
+    fresh = bounds.margin(tpl, 1.2)
+    monkeypatch.setattr(bounds, "_OFF_GRID_CACHE", 25)        # cleared several times below
+    rng = np.random.default_rng(7)
+    for _ in range(12):
+        i = int(rng.integers(tpl.w.size))
+        ph = rng.uniform(-360.0, 0.0, int(rng.integers(1, 9)))
+        ph = np.r_[ph, ph[:2]]                                   # duplicates, out of order
+        lo, hi = cached._bands_off_grid(i, ph)
+        want_lo, want_hi = fresh._bands(i, ph)
+        want = bounds._padded(list(want_lo), list(want_hi))
+        k = max(lo.shape[1], want[0].shape[1])
+        pad = lambda a: np.pad(a, ((0, 0), (0, k - a.shape[1])), constant_values=np.nan)  # noqa: E731
+        assert np.array_equal(pad(lo), pad(want[0]), equal_nan=True)
+        assert np.array_equal(pad(hi), pad(want[1]), equal_nan=True)
+        assert len(cached.__dict__["_off_grid"]) <= 25 + ph.size

@@ -3,6 +3,9 @@ import json
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
+
+from properties import counted, examples
 
 from qftedu import nichols, stability
 from qftedu.systems import closed_loop_poles
@@ -114,3 +117,27 @@ print(json.dumps({"opened": opened, "bbox": list(map(float, w.fig.bbox.size)), "
     np.testing.assert_allclose(result["opened"][0], result["bbox"], rtol=1e-12)
     assert result["bbox"][0] > 100 and result["bbox"][1] > 100
     assert result["opened"][1] == [0, 0] and result["other"] == [0, 0]
+
+
+@pytest.mark.property
+@settings(max_examples=examples(300))
+@given(x=st.floats(1e-300, 1e300), lo=st.floats(-1e6, 1e6), width=st.floats(0.0, 1e6),
+       scale=st.sampled_from([1e-6, 1e-3, 1.0, 1e3, 1e6]))
+@counted
+def test_nice_limits_contain_the_data_in_nice_steps(x, lo, width, scale):
+    """nice_ceil(x) is the smallest 1, 1.5, 2, 3, 5, 7.5 × 10ⁿ at or above x (so at most 5/3 x), and
+    nice_limits contains [lo, hi] with its padding, on multiples of a nice step, at every scale."""
+    from qftedu.widgets._base import nice_ceil, nice_limits
+
+    y = nice_ceil(x)
+    mant = y / 10.0 ** np.floor(np.log10(y) + 1e-12)
+    assert y >= x * (1 - 1e-12) and y <= x * 5 / 3 * (1 + 1e-9)
+    assert any(abs(mant - m) < 1e-9 for m in (1.0, 1.5, 2.0, 3.0, 5.0, 7.5))
+    lo, hi = lo * scale, (lo + width) * scale
+    a, b = nice_limits(lo, hi)
+    span = max(hi - lo, 1e-9 * max(abs(lo), abs(hi)), 1e-12)
+    assert a < b and a <= lo - 0.15 * span * (1 - 1e-9) and b >= hi + 0.15 * span * (1 - 1e-9)
+    q = nice_ceil(1.3 * span / 6.0)
+    assert b - a <= 1.3 * span + 2 * q * (1 + 1e-9)
+    for edge in (a, b):
+        assert abs(edge / q - round(edge / q)) < 1e-6 * max(1.0, abs(edge / q))

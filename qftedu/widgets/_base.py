@@ -93,10 +93,12 @@ def nice_ceil(x: float) -> float:
     return float(next(m * e for m in (1.0, 1.5, 2.0, 3.0, 5.0, 7.5, 10.0) if m * e >= x * (1 - 1e-12)))
 
 
-def nice_limits(lo: float, hi: float, pad: float = 0.15, min_span: float = 1e-12):
-    """Limits around [lo, hi] with ``pad`` of its width (at least ``min_span``) each side, rounded
-    out to multiples of a :func:`nice_ceil` step of a sixth of the padded width."""
-    span = max(hi - lo, min_span)
+def nice_limits(lo: float, hi: float, pad: float = 0.15, min_span: float = 0.0):
+    """Limits around [lo, hi] with ``pad`` of its width each side, rounded out to multiples of a
+    :func:`nice_ceil` step of a sixth of the padded width. The width counts as at least
+    ``min_span`` (in the data's unit) and at least 10⁻⁹ of the data's magnitude: a flat line at
+    10⁸ gets an axis, not two equal limits (all-zero data gets ±10⁻¹²)."""
+    span = max(hi - lo, min_span, 1e-9 * max(abs(lo), abs(hi)), 1e-12)
     q = nice_ceil((1 + 2 * pad) * span / 6.0)
     return float(np.floor((lo - pad * span) / q) * q), float(np.ceil((hi + pad * span) / q) * q)
 
