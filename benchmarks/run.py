@@ -90,8 +90,9 @@ def widget_drag_ms():
 
 @bench("widget_redraws_per_s", "1/s", ">= 20 (continuous drag; the slowest widget)")
 def widget_redraws_per_s():
-    """Frames a second a figure shows during a continuous 3-second drag, for the slowest widget."""
-    return min(r["redraws_per_s"] for r in _widget_speed().values())
+    """Frames a second a figure shows during a continuous 3-second drag, for the slowest widget whose
+    slider updates during a drag (the LP shaper's updates on release: it solves an LP each time)."""
+    return min(r["redraws_per_s"] for r in _widget_speed().values() if r.get("continuous", True))
 
 
 _GRADING_SPEED = {}

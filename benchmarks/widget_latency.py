@@ -32,6 +32,23 @@ WIDGETS = {
 }
 
 
+def continuous(name: str) -> bool:
+    """Whether the dragged slider of widget ``name`` updates during a drag (``continuous_update``),
+    read from the same widget built here: a slider that updates on release alone (the LP shaper's,
+    whose every update solves an LP) has no frames to count while it moves."""
+    import ipywidgets
+    import matplotlib
+
+    matplotlib.use("Agg")
+    before = set(ipywidgets.Widget.widgets)
+    exec(WIDGETS[name][0], {})
+    label = WIDGETS[name][1]
+    for key, w in list(ipywidgets.Widget.widgets.items()):
+        if key not in before and getattr(w, "description", None) == label and hasattr(w, "continuous_update"):
+            return bool(w.continuous_update)
+    raise LookupError(f"{name}: no slider labelled {label!r}")
+
+
 def _notebooks(folder: Path, names):
     import nbformat
 
@@ -79,7 +96,8 @@ def measure(names=None, drags: int = 20, seconds: float = 3.0) -> dict:
                     rate, catch_up = drag.redraws_per_second(page, slider, seconds)
                     s = drag.summary(lat)
                     out[name] = {"drag_ms": s["median_ms"], "drag_max_ms": s["max_ms"], "missed": s["missed"],
-                                 "redraws_per_s": rate, "catch_up_s": catch_up, "first_figure_s": first}
+                                 "redraws_per_s": rate, "catch_up_s": catch_up, "first_figure_s": first,
+                                 "continuous": continuous(name)}
                     page.close()
                 browser.close()
         finally:
