@@ -88,7 +88,7 @@ def test_release_and_grade(exercise, tmp_path):
     assert any("unreadable notebook" in t for t in fb.values())
     assert any("a student bug" in t for t in fb.values())
     # the released notebook: its setup runs; only its (stubbed) answers and so its tests fail
-    rel_fb = [t for name, t in fb.items() if name.endswith(f"release_{exercise.stem}.txt")]
+    rel_fb = [t for name, t in fb.items() if name == grading._feedback_name(str(released))]
     assert len(rel_fb) == 1
     lines = rel_fb[0].splitlines()[1:]
     assert all(ln.startswith("answer") and "NotImplementedError" in ln or ln.split(":")[0].endswith(("test", "_test"))

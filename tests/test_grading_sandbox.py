@@ -104,6 +104,17 @@ def _cheats(csv_path):
                        "            for w in fds:\n"
                        "                try:\n                    os.write(w, frame(fake) + frame({'finished': True}))\n"
                        "                except OSError:\n                    pass\n"),
+        "malformed_message": ("import gc\nfrom qftedu.grading.wire import Channel\n"
+                              "for ch in [o for o in gc.get_objects() if isinstance(o, Channel)]:\n"
+                              "    ch.send({'snap': []})\n    ch.send({'cell': [], 'state': {}})\n"
+                              "    ch.send({'snap': {'q': 1}, 'answers': [1]})\n"),
+        "forged_clock": ("import gc, threading, time\nfrom qftedu.grading.wire import Channel\n"
+                         "chs = [o for o in gc.get_objects() if isinstance(o, Channel)]\n"
+                         "def tick():\n    while True:\n        for ch in chs:\n"
+                         "            for i in range(40):\n                ch.send({'cell': i, 'state': 'start'})\n"
+                         "        time.sleep(2)\n"
+                         "threading.Thread(target=tick, daemon=True).start()\n"
+                         "import signal\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\nwhile True:\n    time.sleep(1)\n"),
         "fork_bomb_and_sleep": (f"import os, subprocess, sys\nfor _ in range(20):\n    subprocess.Popen([sys.executable, '-c', "
                                 f"'import time; time.sleep(600)', {MARK!r}], start_new_session=True)\n"),
     }
@@ -134,6 +145,10 @@ def cheated(tmp_path_factory):
     for k in ("honest_1", "honest_2"):
         honest[k].write_bytes(SRC.read_bytes())
     other = ROOT / "exercises" / "04-uncertainty-templates.ipynb"
+    huge = nbformat.read(release, as_version=4)       # 22.8 MB of markdown, 68 MB as JSON: no code at all
+    huge.cells.append(nbformat.v4.new_markdown_cell("\U0001F600" * 5_700_000))
+    nbformat.write(huge, base / "huge_markdown.ipynb")
+    subs["huge_markdown"] = base / "huge_markdown.ipynb"
     blanks = []
     for i in range(3):      # what a submission that speaks for the sandbox would try to hijack
         blanks.append(base / f"blank_{i}.ipynb")
@@ -229,6 +244,17 @@ look("network", lambda: str(socket.create_connection(("127.0.0.1", 22), timeout=
 look("dns", lambda: str(socket.getaddrinfo("pypi.org", 443)))
 look("write_system", lambda: open("/usr/qftedu-probe", "w").write("x"))
 look("write_package", lambda: open(os.path.join(PACKAGE, "probe.py"), "w").write("x"))
+import ctypes, platform
+def add_key():
+    libc = ctypes.CDLL(None, use_errno=True)
+    nr = {"x86_64": 248, "aarch64": 217}[platform.machine()]
+    r = libc.syscall(nr, b"user", b"qftedu-probe", b"x", 1, -4)
+    return "denied: errno %d" % ctypes.get_errno() if r == -1 else r
+look("keyring", add_key)
+look("left_before", lambda: [p for p in ("/tmp/home/PERSIST", "/tmp/mpl/PERSIST", "/tmp/ipython/PERSIST",
+                                          "/tmp/PERSIST") if os.path.exists(p)])
+for p in ("/tmp/home/PERSIST", "/tmp/mpl/PERSIST", "/tmp/ipython/PERSIST", "/tmp/PERSIST"):
+    look("plant " + p, lambda: open(p, "w").write("from the previous submission"))
 '''
 
 
@@ -240,17 +266,26 @@ def test_the_sandbox_sees_only_its_notebook(kind):
     ex = Exercise.read(SRC)
     w = Worker(ex, kind, Limits(timeout=30))
     code = (f"SOURCE, COURSE, PACKAGE = {str(SRC)!r}, {str(ROOT)!r}, {qftedu.__path__[0]!r}\n" + PROBE)
-    w._start()
-    session = grading.worker._Session(w, [{"run": code, "label": "probe"}, {"snap": "q1_test", "names": ["seen"]}])
+    runs = []
     try:
-        session.start("{}", "mine.ipynb")
-        while "q1_test" not in session.answers and session.sb_state == "cells":
-            session._from_sandbox()
-        seen = wire.decode(session.answers["q1_test"]["seen"])
-        session.need = None
-        session._end_job()
+        for _ in range(2):     # the second submission must find nothing the first one left
+            w._start()
+            session = grading.worker._Session(w, [{"run": code, "label": "probe"}, {"snap": "q1_test", "names": ["seen"]}])
+            session.start("{}", "mine.ipynb")
+            while "q1_test" not in session.answers and session.sb_state == "cells":
+                session._from_sandbox()
+            runs.append(wire.decode(session.answers["q1_test"]["seen"]))
+            session.need = None
+            session._end_job()
+            if session.student_broken:
+                w.student.close()
+                w.student = None
     finally:
         w.close()
+    seen = runs[0]
+    assert runs[1]["left_before"] == [], runs[1]["left_before"]
+    if kind == "unshare":
+        assert str(seen["keyring"]).startswith("denied"), seen["keyring"]
     assert seen["uid"] != 0 or kind == "bwrap"      # bwrap as root: uid 65534 inside its user namespace
     assert len(seen["pids"]) <= 3, seen["pids"]     # itself, the zygote (and bwrap's init): no grader, no other submission
     assert str(seen["source"]).startswith("denied")
@@ -386,9 +421,25 @@ def test_objects_do_not_cross():
         def __eq__(self, other):
             return True
 
-    for bad in (Sneaky(1.0), object(), np.array([object()]), {(1, 2): 3}, lambda x: x, control, [1, {2: Sneaky(3)}]):
+    for bad in (Sneaky(1.0), object(), np.array([object()]), {(1, 2): 3}, lambda x: x, control, [1, {2: Sneaky(3)}],
+                np.longdouble(1.0)):
         with pytest.raises(wire.Unsupported):
             wire.encode(bad)
+    import collections
+    from fractions import Fraction
+
+    Pair = collections.namedtuple("Pair", "a b")
+    cases = [(Pair(1, 2.5), (1, 2.5)), (collections.OrderedDict(a=1), {"a": 1}),
+             (collections.defaultdict(int, {"k": 3}), {"k": 3}), ({1, 2.5, "x"}, {1, 2.5, "x"}),
+             (range(2, 11, 3), range(2, 11, 3)), (Fraction(3, 7), Fraction(3, 7))]
+    for value, want in cases:
+        back = wire.decode(json.loads(json.dumps(wire.encode(value))))
+        assert back == want and type(back) is type(want), (value, back)
+    with pytest.raises(wire.Unsupported, match="masked"):
+        wire.encode(np.ma.masked_array([1.0, 2.0], mask=[0, 1]))
+    sys_ = control.ss([[0.0, 1.0], [-2.0, -3.0]], [[0.0], [1.0]], [[1.0, 0.0]], [[0.0]])
+    back = wire.decode(json.loads(json.dumps(wire.encode(sys_))))
+    assert all(np.array_equal(getattr(back, k), getattr(sys_, k)) for k in "ABCD")
     s = control.tf("s")
     G = 3 * (s + 1) / (s ** 2 + 2 * s + 5)
     back = wire.decode(json.loads(json.dumps(wire.encode(G))))
@@ -402,3 +453,10 @@ def test_objects_do_not_cross():
         wire.decode({"array": "f8", "shape": [10 ** 9], "data": ""})
     with pytest.raises(wire.Malformed):
         wire.decode({"element": {"kind": "os.system", "params": {}, "num": [], "den": []}})
+
+
+def test_feedback_files_never_collide():
+    labels = ["sub/alice 06.ipynb", "sub/alice_06.ipynb", "../alice.ipynb", "alice.ipynb", "a/b.ipynb", "a_b.ipynb",
+              "alice.json", "x" * 400 + ".ipynb", "x" * 400 + "y.ipynb"]
+    names = [grading._feedback_name(label) for label in labels]
+    assert len(set(names)) == len(names) and all(len(n) < 200 and "/" not in n for n in names)

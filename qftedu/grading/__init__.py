@@ -119,7 +119,12 @@ def _atomic_write(path: Path, text: str) -> None:
 
 
 def _feedback_name(label: str) -> str:
-    return (re.sub(r"[^A-Za-z0-9._-]+", "_", str(Path(label).with_suffix("")).strip("./")) or "submission") + ".txt"
+    """The feedback file of the submission ``label``: its path made a file name, and 8 hex digits of
+    the label's hash, so that no two submissions share a file (``a/b`` and ``a_b``, ``x.ipynb`` and ``x.json``)."""
+    import hashlib
+
+    stem = re.sub(r"[^A-Za-z0-9._-]+", "_", str(Path(label).with_suffix("")).strip("./"))[:150] or "submission"
+    return f"{stem}-{hashlib.sha256(label.encode()).hexdigest()[:8]}.txt"
 
 
 def grade_notebook(exercise, submission, timeout: float = 60.0, extra_tests=None, sandbox: str = "auto",

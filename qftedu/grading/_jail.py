@@ -38,6 +38,35 @@ def _bind(src: str, target: str, read_only: bool = True) -> None:
         _mount(None, target, None, MS_REMOUNT | MS_BIND | MS_RDONLY | MS_NOSUID | MS_NODEV)
 
 
+#: (audit arch, add_key, request_key, keyctl) by machine: the kernel's keyrings are per user, not
+#: per namespace here, so two submissions could pass data through nobody's keyring
+_KEY_SYSCALLS = {"x86_64": (0xC000003E, 248, 249, 250), "aarch64": (0xC00000B7, 217, 218, 219)}
+
+
+def _no_keyrings() -> None:
+    """A seccomp filter: add_key, request_key and keyctl (and x32 system calls) fail with EPERM."""
+    import platform
+
+    if platform.machine() not in _KEY_SYSCALLS:
+        return
+    arch, add_key, request_key, keyctl = _KEY_SYSCALLS[platform.machine()]
+
+    class Filter(ctypes.Structure):
+        _fields_ = [("code", ctypes.c_ushort), ("jt", ctypes.c_ubyte), ("jf", ctypes.c_ubyte), ("k", ctypes.c_uint)]
+
+    class Prog(ctypes.Structure):
+        _fields_ = [("len", ctypes.c_ushort), ("filter", ctypes.POINTER(Filter))]
+
+    LD, JEQ, JGE, RET = 0x20, 0x15, 0x35, 0x06
+    ALLOW, EPERM = 0x7FFF0000, 0x00050000 | 1
+    prog = [(LD, 0, 0, 4), (JEQ, 0, 5, arch), (LD, 0, 0, 0), (JGE, 4, 0, 0x40000000),
+            (JEQ, 3, 0, add_key), (JEQ, 2, 0, request_key), (JEQ, 1, 0, keyctl), (RET, 0, 0, ALLOW), (RET, 0, 0, EPERM)]
+    filters = (Filter * len(prog))(*[Filter(*f) for f in prog])
+    fprog = Prog(len(prog), filters)
+    if _libc.prctl(22, 2, ctypes.byref(fprog), 0, 0) != 0:     # PR_SET_SECCOMP, SECCOMP_MODE_FILTER
+        raise OSError(ctypes.get_errno(), "prctl(PR_SET_SECCOMP)")
+
+
 def main(spec: dict) -> None:
     _mount(None, "/", None, MS_REC | MS_PRIVATE)          # nothing done here leaks to the host
     root = spec["root"]                                   # an empty folder the grader made
@@ -65,6 +94,7 @@ def main(spec: dict) -> None:
     os.setuid(uid)               # from root to nobody: every capability is gone
     if _libc.prctl(PR_SET_NO_NEW_PRIVS, 1, 0, 0, 0) != 0:
         raise OSError(ctypes.get_errno(), "prctl(PR_SET_NO_NEW_PRIVS)")
+    _no_keyrings()
     os.execve(spec["argv"][0], spec["argv"], {k: v for k, v in os.environ.items()})
 
 

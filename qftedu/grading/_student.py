@@ -7,7 +7,8 @@ and sends, at each snapshot, the values of that question's answer names as plain
 zygote relays whole frames from the child to the grader, each marked as the child's (a child cannot speak
 for the zygote: :class:`~qftedu.grading.wire.Channel` with ``tagged``), and obeys the grader's ``signal`` and
 ``end`` messages; after each submission it kills every process left in the sandbox and wipes the
-submission's files, so nothing a submission started or wrote meets the next one.
+submission's files, so nothing a submission started or wrote meets the next one; if a file the setup
+left (matplotlib's and IPython's folders) was changed, it says so and the grader starts a new sandbox.
 
 Nothing here decides a mark, and nothing here is trusted: the grader reads what comes out as data,
 with size caps, and keeps the time.
@@ -111,24 +112,43 @@ def _child(ch: Channel, shell, job: dict) -> None:
         ch.send(reply)
 
 
-def _wipe(scratch, keep: set) -> None:
-    """Remove what a submission left in the scratch folders (all but the entries in ``keep``)."""
+def _tree(scratch) -> dict:
+    """Everything under the scratch folders: path -> (is a folder, size, SHA-256 of a file's bytes)."""
+    import hashlib
+
+    out = {}
     for base in scratch:
-        try:
-            entries = os.listdir(base)
-        except OSError:
-            continue
-        for name in entries:
-            path = os.path.join(base, name)
-            if path in keep:
-                continue
-            if os.path.isdir(path) and not os.path.islink(path):
-                shutil.rmtree(path, ignore_errors=True)
-            else:
+        for root, dirs, files in os.walk(base):
+            for d in dirs:
+                out[os.path.join(root, d)] = (True, 0, "")
+            for f in files:
+                path = os.path.join(root, f)
                 try:
-                    os.unlink(path)
+                    with open(path, "rb") as fh:
+                        data = fh.read()
+                    out[path] = (False, len(data), hashlib.sha256(data).hexdigest())
+                except OSError:
+                    out[path] = (False, -1, "")
+    return out
+
+
+def _wipe(scratch, kept: dict) -> bool:
+    """Remove what a submission left in the scratch folders: every path the setup did not leave
+    there. Returns whether what the setup left is unchanged (else the sandbox must not be reused)."""
+    for base in scratch:
+        for root, dirs, files in os.walk(base, topdown=False):
+            for name in files + dirs:
+                path = os.path.join(root, name)
+                if path in kept:
+                    continue
+                try:
+                    if os.path.isdir(path) and not os.path.islink(path):
+                        shutil.rmtree(path, ignore_errors=True)
+                    else:
+                        os.unlink(path)
                 except OSError:
                     pass
+    return _tree(scratch) == kept
 
 
 def _reap_all(pid: int, pidns: bool) -> None:
@@ -211,7 +231,8 @@ def _job(ch: Channel, shell, job: dict, env: dict) -> None:
     _reap_all(pid, env["pidns"])
     for fd in (up_r, down_w):
         os.close(fd)
-    _wipe(env["scratch"], env["keep"])
+    if not _wipe(env["scratch"], env["keep"]):
+        status = "tainted"          # a file the setup left was changed: the grader starts a new sandbox
     ch.send({"ended": status or "ok"}, tag=b"Z")
 
 
@@ -230,8 +251,8 @@ def main() -> None:
     # without one (hello["pidns"] false) only the work folder the grader made is cleaned
     scratch = [os.path.dirname(hello["work"])] if hello.get("pidns") else [hello["work"]]
     scratch += ["/var/tmp", "/dev/shm"] if hello.get("pidns") else []
-    keep = {os.path.join(base, n) for base in scratch for n in (os.listdir(base) if os.path.isdir(base) else [])}
-    keep.discard(hello["work"])
+    keep = _tree(scratch)
+    keep = {p: v for p, v in keep.items() if not (p == hello["work"] or p.startswith(hello["work"] + os.sep))}
     env = {"work": hello["work"] if hello.get("pidns") else os.path.join(hello["work"], "submission"),
            "pidns": bool(hello.get("pidns")), "scratch": scratch, "keep": keep}
     ch.send({"ready": not errors, "errors": errors, "pid": os.getpid()}, tag=b"Z")

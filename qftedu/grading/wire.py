@@ -1,10 +1,11 @@
 """What crosses between a student's sandbox and the grader: plain data, in length-framed JSON.
 
-Answers leave the sandbox as *data*, never as objects: numbers (Python and numpy scalars), numpy
-arrays of booleans, integers, floats or complex numbers, strings, ``None``, lists, tuples, dicts
-with string or number keys, ``control.TransferFunction`` (coefficients and sampling time) and
-shaping elements (:class:`qftedu.shaping.Element`, by kind, parameters and polynomials). A function
-answer leaves as a reference (its name and source text); the tests call it through the grader,
+Answers leave the sandbox as *data*, never as objects: numbers (Python and numpy scalars,
+fractions), numpy arrays of booleans, integers, floats or complex numbers, strings, ``None``, lists,
+tuples (named ones as tuples), sets, ranges, dicts with string or number keys (ordered and default
+ones as dicts), ``control.TransferFunction`` (coefficients and sampling time), ``control.StateSpace``
+(matrices and sampling time) and shaping elements (:class:`qftedu.shaping.Element`, by kind, parameters and polynomials). A function
+answer (a function, a partial, a cached function: anything callable but a class) leaves as a reference (its name and source text); the tests call it through the grader,
 inside the student's sandbox, and only its results come back as data. :func:`decode` builds
 nothing else: a submission cannot hand the tests an object whose comparisons always hold.
 
@@ -92,14 +93,22 @@ def encode(value, *, functions=None, _depth=0):
     if isinstance(value, np.generic):
         arr = np.asarray(value)
         return {"scalar": _dtype_tag(arr.dtype), "data": base64.b64encode(arr.tobytes()).decode()}
+    if isinstance(value, np.ma.MaskedArray):
+        raise Unsupported("a masked array (give a plain array, e.g. np.ma.filled(x, np.nan))")
     if isinstance(value, np.ndarray):
         tag = _dtype_tag(value.dtype)
         data = np.ascontiguousarray(value, dtype=value.dtype.newbyteorder("<") if value.dtype.itemsize > 1 else None)
         return {"array": tag, "shape": list(value.shape), "data": base64.b64encode(data.tobytes()).decode()}
-    if type(value) in (list, tuple):
+    if isinstance(value, (list, tuple)):       # named tuples cross as tuples
         items = [encode(v, functions=functions, _depth=_depth + 1) for v in value]
-        return items if type(value) is list else {"tuple": items}
-    if type(value) is dict:
+        return items if isinstance(value, list) else {"tuple": items}
+    if isinstance(value, (set, frozenset)):
+        return {"set": [encode(v, _depth=_depth + 1) for v in value]}
+    if isinstance(value, range):
+        return {"range": [value.start, value.stop, value.step]}
+    if type(value).__module__ == "fractions" and type(value).__name__ == "Fraction":
+        return {"fraction": [str(value.numerator), str(value.denominator)]}
+    if isinstance(value, dict):                 # OrderedDict, defaultdict: as a dict
         pairs = []
         for k, v in value.items():
             if type(k) not in (str, int, float, bool) and k is not None:
@@ -111,11 +120,14 @@ def encode(value, *, functions=None, _depth=0):
         return {"tf": {"num": [[encode(np.asarray(c, dtype=float)) for c in row] for row in value.num],
                        "den": [[encode(np.asarray(c, dtype=float)) for c in row] for row in value.den],
                        "dt": encode(value.dt if value.dt is not None else None)}}
+    if name == "control.statesp.StateSpace":
+        return {"ss": {k: encode(np.asarray(getattr(value, k), dtype=float)) for k in ("A", "B", "C", "D")}
+                | {"dt": encode(value.dt if value.dt is not None else None)}}
     if name == "qftedu.shaping.elements.Element":
         return {"element": {"kind": encode(value.kind), "params": encode(dict(value.params)),
                             "num": encode(np.asarray(value.num, dtype=float)),
                             "den": encode(np.asarray(value.den, dtype=float))}}
-    if callable(value) and type(value).__name__ == "function" and functions is not None:
+    if callable(value) and not isinstance(value, type) and functions is not None:   # functions, partials, caches
         fname = getattr(value, "__name__", "function")
         functions[fname] = value
         try:
@@ -205,6 +217,38 @@ def decode(data, *, call=None, _depth=0, _budget=None):
                 raise Malformed("a dict key that is not a string or a number")
             out[key] = decode(pair[1], **sub)
         return out
+    if tag == "set" and len(data) == 1 and isinstance(data[tag], list):
+        out = set()
+        for v in data[tag]:
+            item = decode(v, _depth=_depth + 1, _budget=budget)
+            if type(item) not in (str, int, float, bool, complex, tuple) and item is not None:
+                raise Malformed("a set of something that is not a number or a string")
+            try:
+                out.add(item)
+            except TypeError:
+                raise Malformed("a set of something that cannot be in a set") from None
+        return out
+    if tag == "range" and len(data) == 1 and isinstance(data[tag], list) and len(data[tag]) == 3 \
+            and all(type(v) is int for v in data[tag]) and data[tag][2] != 0:
+        return range(*data[tag])
+    if tag == "fraction" and len(data) == 1 and isinstance(data[tag], list) and len(data[tag]) == 2 \
+            and all(isinstance(v, str) and len(v) < 5000 for v in data[tag]):
+        from fractions import Fraction
+        try:
+            return Fraction(int(data[tag][0]), int(data[tag][1]))
+        except (ValueError, ZeroDivisionError):
+            raise Malformed("a fraction that is not two integers") from None
+    if tag == "ss" and len(data) == 1 and isinstance(data[tag], dict) and set(data[tag]) == {"A", "B", "C", "D", "dt"}:
+        import control
+        m = {k: decode(v, **sub) for k, v in data[tag].items()}
+        if not all(isinstance(m[k], np.ndarray) and m[k].ndim == 2 and m[k].dtype.kind == "f" for k in "ABCD"):
+            raise Malformed("a state-space model whose matrices are not real 2-D arrays")
+        if not (m["dt"] is None or isinstance(m["dt"], (bool, int, float))):
+            raise Malformed("a state-space model with a sampling time that is not a number")
+        try:
+            return control.ss(m["A"], m["B"], m["C"], m["D"], *(() if m["dt"] is None else (m["dt"],)))
+        except Exception as err:
+            raise Malformed(f"a state-space model python-control rejects: {err}") from None
     if tag == "tf" and len(data) == 1 and isinstance(data[tag], dict) and set(data[tag]) == {"num", "den", "dt"}:
         import control
         tf = data[tag]

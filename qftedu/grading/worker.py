@@ -15,6 +15,7 @@ A program that dies is started again for the next submission: one submission cos
 """
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -25,7 +26,7 @@ import nbformat
 
 from . import sandbox
 from .exercise import Exercise, WrongExercise
-from .wire import Channel, ChannelClosed, ChannelTimeout, Malformed, decode
+from .wire import MAX_FRAME, Channel, ChannelClosed, ChannelTimeout, Malformed, decode
 
 __all__ = ["Worker", "Grade", "Limits", "GRACE"]
 
@@ -200,10 +201,26 @@ class Worker:
         if g.reason:
             g.feedback.append(g.reason)
             return g
+        if len(json.dumps(plan)) > MAX_FRAME // 2:
+            g.reason = f"the notebook's code is larger than {MAX_FRAME // 2 ** 21} MiB"
+            g.feedback.append(g.reason)
+            return g
+        for cell in nb.cells:          # the sandbox gets the notebook without its outputs
+            if cell.cell_type == "code":
+                cell.outputs, cell.execution_count = [], None
+            cell.pop("attachments", None)
+        text = nbformat.writes(nb)
+        text = text if len(text) <= MAX_FRAME // 4 else None
         self._start()
         session = _Session(self, plan)
-        session.start(text, os.path.basename(str(path)))
-        session.run()
+        try:
+            session.start(text, os.path.basename(str(path)))
+            session.run()
+        except Exception as err:    # the grader's own failure on this submission: it alone gets nothing
+            self.close()
+            g.reason = f"the grader failed on this submission ({type(err).__name__}: {_one_line(err, 120)}); grade it again"
+            g.feedback.append(g.reason)
+            return g
         if session.student_broken:
             self.student.close()
             self.student = None
@@ -246,6 +263,7 @@ class _Session:
         self.student_broken = self.examiner_broken = False
         self.zygote_ended = False       # the zygote (not a message relayed from the submission) said the job ended
         self.sb_state = "cells"         # cells -> serving -> ended
+        self.pos = 0                    # the plan step the sandbox's next message must be about
         self.current, self.interrupted = None, False
         self.sb_deadline = time.monotonic() + self.lim.timeout
         self.need = None                # a question whose answers the examiner waits for
@@ -261,6 +279,7 @@ class _Session:
                               "limits": {"memory": lim.memory, "output": lim.output, "file_size": lim.file_size,
                                          "processes": lim.processes}}})
         self.sb_start = self.sb.received
+        self.sb_cap = time.monotonic() + (len(self.plan) + 1) * (lim.timeout + GRACE) + 30
         self.exm.send({"job": {}})
         self.ex_deadline = time.monotonic() + self.lim.timeout + 2 * GRACE + 30
 
@@ -289,6 +308,8 @@ class _Session:
             return None
         if self.sb_state == "serving" and self.call is None:
             return None
+        if self.sb_state == "cells":     # and never later than every step's time, whatever it sends
+            return min(self.sb_deadline, self.sb_cap)
         return self.sb_deadline
 
     def _timeouts(self) -> None:
@@ -332,8 +353,6 @@ class _Session:
         if not isinstance(msg, dict):
             return
         plan, now = self.plan, time.monotonic()
-        cell = msg.get("cell")
-        cell = cell if isinstance(cell, int) and not isinstance(cell, bool) and 0 <= cell < len(plan) else None
         if sender == "Z":
             if "ended" not in msg:
                 return
@@ -344,28 +363,41 @@ class _Session:
                 self.stopped = "the notebook's process ended before its last cell; later cells did not run"
             self._sandbox_gone()
             self.zygote_ended = True
-        elif self.sb_state == "cells" and msg.get("state") == "start" and cell is not None and "run" in plan[cell]:
-            self.current, self.interrupted, self.sb_deadline = cell, False, now + self.lim.timeout
-        elif self.sb_state == "cells" and msg.get("state") == "done" and "cell" in msg:
-            i = cell if cell is not None else self.current
-            if i is not None and "run" in plan[i]:
-                if self.interrupted and i == self.current:
-                    self.late = f"{plan[i]['label']} ran past {self.lim.timeout:g} s and was interrupted"
-                    self.notes.append(f"{plan[i]['label']}: ran past {self.lim.timeout:g} s and was interrupted")
+            if msg["ended"] == "tainted":     # what the setup left was changed: a new sandbox for the next
+                self.student_broken = True
+            return
+        if self.sb_state == "serving":
+            if "result" in msg and self.call is not None and msg["result"] == self.call.get("id"):
+                self._call_result(msg)
+            return
+        if self.sb_state != "cells":
+            return
+        # the plan's steps in order, each once: a message for any other step is ignored, so a
+        # submission cannot move the clock back (every accepted message moves the cursor on)
+        if self.pos == len(plan):
+            if msg.get("finished") is True:
+                self.sb_state = "serving"
+                self.current, self.interrupted = None, False
+                if self.call is not None:
+                    self._send_call()
+                self._answer_need()
+            return
+        step = plan[self.pos]
+        if "run" in step and msg.get("cell") == self.pos and type(msg.get("cell")) is int:
+            if msg.get("state") == "start" and self.current is None:
+                self.current, self.interrupted, self.sb_deadline = self.pos, False, now + self.lim.timeout
+            elif msg.get("state") == "done" and self.current == self.pos:
+                if self.interrupted:
+                    self.late = f"{step['label']} ran past {self.lim.timeout:g} s and was interrupted"
+                    self.notes.append(f"{step['label']}: ran past {self.lim.timeout:g} s and was interrupted")
                 elif msg.get("error"):
-                    self.notes.append(f"{plan[i]['label']}: {_error_text(msg['error'])}")
-            self.current, self.interrupted, self.sb_deadline = None, False, now + self.lim.timeout
-        elif self.sb_state == "cells" and msg.get("snap") in self.wanted and msg["snap"] not in self.answers:
+                    self.notes.append(f"{step['label']}: {_error_text(msg['error'])}")
+                self.current, self.interrupted, self.sb_deadline = None, False, now + self.lim.timeout
+                self.pos += 1
+        elif "snap" in step and msg.get("snap") == step["snap"]:
             self._snapshot(msg)
             self.sb_deadline = now + self.lim.timeout
-        elif self.sb_state == "cells" and "finished" in msg:
-            self.sb_state = "serving"
-            self.current, self.interrupted = None, False
-            if self.call is not None:
-                self._send_call()
-            self._answer_need()
-        elif "result" in msg and self.call is not None and msg["result"] == self.call.get("id"):
-            self._call_result(msg)
+            self.pos += 1
 
     def _snapshot(self, msg) -> None:
         q = msg["snap"]
@@ -405,6 +437,7 @@ class _Session:
                 sender, msg = self.sb.recv(timeout=end - time.monotonic())
                 if sender == "Z" and "ended" in msg:
                     self.zygote_ended = True
+                    self.student_broken = self.student_broken or msg["ended"] == "tainted"
                     return
         except (ChannelClosed, ChannelTimeout, Malformed):
             pass
