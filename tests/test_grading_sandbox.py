@@ -12,6 +12,7 @@ import csv
 import hashlib
 import json
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -251,6 +252,7 @@ def add_key():
     r = libc.syscall(nr, b"user", b"qftedu-probe", b"x", 1, -4)
     return "denied: errno %d" % ctypes.get_errno() if r == -1 else r
 look("keyring", add_key)
+look("cgroup", lambda: open("/proc/self/cgroup").read())
 look("left_before", lambda: [p for p in ("/tmp/home/PERSIST", "/tmp/mpl/PERSIST", "/tmp/ipython/PERSIST",
                                           "/tmp/PERSIST") if os.path.exists(p)])
 for p in ("/tmp/home/PERSIST", "/tmp/mpl/PERSIST", "/tmp/ipython/PERSIST", "/tmp/PERSIST"):
@@ -286,6 +288,8 @@ def test_the_sandbox_sees_only_its_notebook(kind):
     assert runs[1]["left_before"] == [], runs[1]["left_before"]
     if kind == "unshare":
         assert str(seen["keyring"]).startswith("denied"), seen["keyring"]
+        if os.access("/sys/fs/cgroup/memory", os.W_OK) or os.access("/sys/fs/cgroup/cgroup.procs", os.W_OK):
+            assert "qftedu-jail-" in seen["cgroup"], seen["cgroup"]    # memory and processes, all together
     assert seen["uid"] != 0 or kind == "bwrap"      # bwrap as root: uid 65534 inside its user namespace
     assert len(seen["pids"]) <= 3, seen["pids"]     # itself, the zygote (and bwrap's init): no grader, no other submission
     assert str(seen["source"]).startswith("denied")

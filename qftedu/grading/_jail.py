@@ -67,8 +67,46 @@ def _no_keyrings() -> None:
         raise OSError(ctypes.get_errno(), "prctl(PR_SET_SECCOMP)")
 
 
+def _cgroup(spec: dict) -> None:
+    """Join the control groups the grader named (``spec["cgroup"]``: its name, a memory limit in bytes
+    for the whole sandbox and a number of processes), cgroup v2 or v1, so that a submission's
+    processes together cannot take more; no cgroup file system, no limits beyond the rlimits."""
+    cg = spec.get("cgroup")
+    if not cg:
+        return
+    pid = str(os.getpid())
+    v2 = "/sys/fs/cgroup/cgroup.controllers"
+    if os.path.exists(v2):
+        path = os.path.join("/sys/fs/cgroup", cg["name"])
+        os.makedirs(path, exist_ok=True)
+        for f, v in (("memory.max", cg["memory"]), ("memory.swap.max", 0), ("pids.max", cg["pids"])):
+            try:
+                with open(os.path.join(path, f), "w") as fh:
+                    fh.write(str(v))
+            except OSError:
+                pass
+        with open(os.path.join(path, "cgroup.procs"), "w") as fh:
+            fh.write(pid)
+        return
+    for controller, files in (("memory", (("memory.limit_in_bytes", cg["memory"]),)), ("pids", (("pids.max", cg["pids"]),))):
+        base = os.path.join("/sys/fs/cgroup", controller)
+        if not os.path.isdir(base):
+            continue
+        path = os.path.join(base, cg["name"])
+        os.makedirs(path, exist_ok=True)
+        for f, v in files:
+            with open(os.path.join(path, f), "w") as fh:
+                fh.write(str(v))
+        with open(os.path.join(path, "cgroup.procs"), "w") as fh:
+            fh.write(pid)
+
+
 def main(spec: dict) -> None:
     _mount(None, "/", None, MS_REC | MS_PRIVATE)          # nothing done here leaks to the host
+    try:
+        _cgroup(spec)
+    except OSError:
+        pass            # (a read-only cgroup file system: the rlimits alone hold)
     root = spec["root"]                                   # an empty folder the grader made
     _mount("tmpfs", root, "tmpfs", MS_NOSUID | MS_NODEV, "mode=0755")
     for s in spec["system"]:

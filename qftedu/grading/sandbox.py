@@ -103,9 +103,17 @@ def _python() -> list:
     return python("qftedu.grading._student")
 
 
-def command(kind: str, root: str = None) -> tuple:
+def cgroup_paths(name: str) -> list:
+    """The control-group folders :mod:`qftedu.grading._jail` makes for a sandbox called ``name``."""
+    if os.path.exists("/sys/fs/cgroup/cgroup.controllers"):
+        return [os.path.join("/sys/fs/cgroup", name)]
+    return [os.path.join("/sys/fs/cgroup", c, name) for c in ("memory", "pids")]
+
+
+def command(kind: str, root: str = None, cgroup: dict = None) -> tuple:
     """(argv, env) that start the student program in a sandbox of ``kind``; ``unshare`` needs
-    ``root``, an empty folder to mount the sandbox's file system on (the caller removes it)."""
+    ``root``, an empty folder to mount the sandbox's file system on (the caller removes it), and
+    takes ``cgroup`` ({"name", "memory" (bytes), "pids"}): limits for all its processes together."""
     env = dict(ENV)
     if kind == "none":
         return _python(), {**os.environ, **{k: v for k, v in ENV.items() if k not in ("HOME", "PATH", "MPLCONFIGDIR", "IPYTHONDIR")}}
@@ -129,7 +137,8 @@ def command(kind: str, root: str = None) -> tuple:
         import json
 
         spec = json.dumps({"system": [s for s in _SYSTEM if os.path.exists(s)], "paths": read_only_paths(),
-                           "uid": NOBODY, "argv": _python(), "tmp_size": 256 * 2 ** 20, "root": root})
+                           "uid": NOBODY, "argv": _python(), "tmp_size": 256 * 2 ** 20, "root": root,
+                           "cgroup": cgroup})
         argv = ["setpriv", "--pdeathsig", "KILL", "--", "unshare", "--pid", "--fork", "--kill-child", "--mount-proc",
                 "--net", "--mount", "--ipc", "--uts", "--", sys.executable, "-I", str(Path(__file__).with_name("_jail.py")), spec]
         return argv, env

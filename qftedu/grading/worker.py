@@ -123,10 +123,25 @@ class Worker:
     def _start_student(self) -> _Program:
         root = cleanup = None
         work = None
+        cgroup = None
         if self.kind == "unshare":
             root = tempfile.mkdtemp(prefix="qftedu-jail-")
-            cleanup = lambda: shutil.rmtree(root, ignore_errors=True)   # noqa: E731
-        argv, env = sandbox.command(self.kind, root)
+            # all the sandbox's processes together: the submission's memory and the zygote's (setup) share
+            cgroup = {"name": os.path.basename(root), "memory": self.limits.memory + 2 ** 30,
+                      "pids": self.limits.processes}
+
+            def cleanup():
+                shutil.rmtree(root, ignore_errors=True)
+                for path in sandbox.cgroup_paths(cgroup["name"]):
+                    for _ in range(50):
+                        try:
+                            os.rmdir(path)
+                            break
+                        except FileNotFoundError:
+                            break
+                        except OSError:
+                            time.sleep(0.02)      # its last processes are still leaving
+        argv, env = sandbox.command(self.kind, root, cgroup)
         if self.kind == "none":
             work = tempfile.mkdtemp(prefix="qftedu-grading-")
             cleanup = lambda: shutil.rmtree(work, ignore_errors=True)   # noqa: E731
