@@ -43,7 +43,8 @@ def counted(test):
                 raise
             c["failures"] += 1
             if len(c["first"]) < 3:
-                c["first"].append(f"{type(e).__name__}: {str(e)[:300]} | args={args!r:.300} kwargs={kwargs!r:.300}")
+                shown = {k: getattr(v, "recipe", None) or v for k, v in kwargs.items()}   # drawn objects by recipe
+                c["first"].append(f"{type(e).__name__}: {str(e)[:300]} | args={args!r:.300} kwargs={shown!r:.2000}")
         else:
             c["examples"] += 1
         finally:

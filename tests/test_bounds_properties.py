@@ -65,7 +65,9 @@ def point_templates(draw, n_min=2, n_max=120):
     p0_phase = draw(st.floats(-360.0, 0.0))
     p0_db = draw(st.floats(-40.0, 40.0))
     rng = np.random.default_rng(seed)
-    return template_from(*cloud(rng, n, shape, span_deg, span_db), p0_phase, p0_db)
+    tpl = template_from(*cloud(rng, n, shape, span_deg, span_db), p0_phase, p0_db)
+    tpl.recipe = f"point_templates: {dict(seed=seed, n=n, shape=shape, span_deg=span_deg, span_db=span_db, p0_phase=p0_phase, p0_db=p0_db)}"
+    return tpl
 
 
 def warped_box(u, v, geo):

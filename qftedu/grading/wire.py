@@ -158,14 +158,17 @@ def _num(x):
 
 
 def _array(tag, shape, data, budget):
-    if tag not in _DTYPES or not isinstance(shape, list) or len(shape) > 32 or not isinstance(data, str):
+    if not isinstance(tag, str) or tag not in _DTYPES or not isinstance(shape, list) or len(shape) > 32 or not isinstance(data, str):
         raise Malformed("an array with a wrong dtype or shape")
     if not all(isinstance(n, int) and not isinstance(n, bool) and 0 <= n for n in shape):
         raise Malformed("an array shape of negative or non-integer sizes")
     size = math.prod(shape)
     budget.take(size)
     dtype = np.dtype(_DTYPES[tag]).newbyteorder("<")
-    raw = base64.b64decode(data.encode(), validate=True)
+    try:
+        raw = base64.b64decode(data.encode(), validate=True)
+    except ValueError:
+        raise Malformed("array data that is not base64") from None
     if len(raw) != size * dtype.itemsize:
         raise Malformed(f"an array of shape {tuple(shape)} with {len(raw)} bytes of data")
     return np.frombuffer(raw, dtype=dtype).astype(dtype.newbyteorder("="), copy=True).reshape(shape)
@@ -198,7 +201,10 @@ def decode(data, *, call=None, _depth=0, _budget=None):
     if tag == "float" and len(data) == 1:
         return _num(data)
     if tag == "bigint" and len(data) == 1 and isinstance(data[tag], str) and len(data[tag]) < 5000:
-        return int(data[tag])
+        try:
+            return int(data[tag])
+        except ValueError:
+            raise Malformed("a big integer that is not digits") from None
     if tag == "complex" and len(data) == 1 and isinstance(data[tag], list) and len(data[tag]) == 2:
         return complex(_num(data[tag][0]), _num(data[tag][1]))
     if tag == "scalar" and set(data) == {"scalar", "data"}:
