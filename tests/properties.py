@@ -24,6 +24,18 @@ def examples(ci: int) -> int:
     return int(os.environ.get("QFTEDU_EXAMPLES", "10000")) if FUZZ else ci
 
 
+def _shown(v):
+    """An argument as a failure report shows it: a drawn object by its recipe, arrays in full precision
+    (``tolist``), so that the example can be built again."""
+    if getattr(v, "recipe", None):
+        return v.recipe
+    if hasattr(v, "tolist") and hasattr(v, "dtype"):
+        return v.tolist()
+    if isinstance(v, (list, tuple)):
+        return type(v)(_shown(x) for x in v)
+    return v
+
+
 def counted(test):
     """Put under ``@given``: counts the examples and, in fuzz mode, the failing ones (keeping the
     first three with their arguments) without stopping the run."""
@@ -43,7 +55,7 @@ def counted(test):
                 raise
             c["failures"] += 1
             if len(c["first"]) < 3:
-                shown = {k: getattr(v, "recipe", None) or v for k, v in kwargs.items()}   # drawn objects by recipe
+                shown = {k: _shown(v) for k, v in kwargs.items()}
                 c["first"].append(f"{type(e).__name__}: {str(e)[:300]} | args={args!r:.300} kwargs={shown!r:.2000}")
         else:
             c["examples"] += 1
