@@ -40,8 +40,7 @@ from .systems import AXIS_GROUP_TOL, Factored, Rational, as_siso, factored, poly
 __all__ = [
     "Crossing", "CrossingCount", "critical_line_crossings", "nichols_crossings",
     "open_loop_rhp_poles", "closed_loop_rhp_poles", "is_stable", "encirclements", "gain_margins_db",
-    "infinite_gain_arcs",
-]
+    "infinite_gain_arcs", "UndecidedLoopError"]
 
 #: |1 + L| below this times max(1, |L|) (at a frequency where L is real, at ω = 0 or ∞, or on the
 #: Nyquist contour) means the loop passes through −1 within rounding.
@@ -390,11 +389,31 @@ def nichols_crossings(L) -> CrossingCount:
     count = CrossingCount([c for c in _crossings(lp) if c.mag_db > 0], lp.P)
     Z = _closed_loop_rhp(lp)
     if count.closed_loop_rhp_poles != Z:
-        raise ValueError(
+        raise UndecidedLoopError(
             f"{lp.r.name}: the Nichols count gives Z = {count.closed_loop_rhp_poles} closed-loop RHP poles but the "
             f"roots of the characteristic polynomial give {Z}: the loop is too close to marginal stability "
-            "(or too ill-conditioned) to decide in double precision")
+            "(or too ill-conditioned) to decide in double precision", lp, Z)
     return count
+
+
+class UndecidedLoopError(ValueError):
+    """The Nichols count and the closed-loop roots disagree (``loop``: the loop's structure, ``Z``:
+    the roots' count of closed-loop RHP poles)."""
+
+    def __init__(self, message, loop, Z):
+        super().__init__(message)
+        self.loop, self.Z = loop, Z
+
+
+def _uncertain_real_parts(c) -> np.ndarray:
+    """For the roots of the polynomial ``c`` (highest power first): whether each one's real part is
+    within 1000 times its first-order rounding-error bound, eps·Σ|cᵢ||r|ⁱ/|c'(r)| (a multiple root:
+    always), i.e. whether double precision can tell on which side of the imaginary axis it lies."""
+    c = np.asarray(c, dtype=float)
+    r = poly_roots(c)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        bound = 1e3 * np.finfo(float).eps * np.polyval(np.abs(c), np.abs(r)) / np.abs(np.polyval(np.polyder(c), r))
+    return ~(np.abs(r.real) > np.nan_to_num(bound, nan=np.inf))
 
 
 def closed_loop_rhp_poles(L) -> int:
@@ -406,9 +425,18 @@ def is_stable(L) -> bool:
     """True if the unity-feedback closed loop L/(1+L) has no right-half-plane pole (Nichols rule).
 
     A loop through the critical point (a closed-loop pole on the imaginary axis), or one so close to
-    it that the count and the closed-loop roots disagree, raises ValueError.
+    it that the count and the closed-loop roots disagree, raises ValueError. One disagreement has
+    an answer: when double precision cannot tell on which side of the axis some open-loop pole lies
+    (nearly repeated poles by the axis: the count's P is what is uncertain) while it can for every
+    closed-loop root, the roots decide.
     """
-    return closed_loop_rhp_poles(L) == 0
+    try:
+        return closed_loop_rhp_poles(L) == 0
+    except UndecidedLoopError as err:
+        lp = err.loop
+        if _uncertain_real_parts(lp.rn.den).any() and not _uncertain_real_parts(np.polyadd(lp.rn.num, lp.rn.den)).any():
+            return err.Z == 0
+        raise
 
 
 def gain_margins_db(L) -> tuple[float, float]:

@@ -227,3 +227,23 @@ def test_a_count_the_roots_contradict_is_an_error_not_an_answer(s, monkeypatch):
     monkeypatch.setattr(stability, "_closed_loop_rhp", lambda lp: 7)
     with pytest.raises(ValueError, match="too close to marginal"):
         stability.is_stable(1 / (s + 1))
+
+
+def test_nearly_repeated_poles_by_the_axis_the_roots_decide(s):
+    """Two pole pairs at nearly the same frequency, 1e-7 of it off the imaginary axis, and a pole at
+    1e-11 (found by make fuzz): double precision cannot tell P, so the count and the roots disagree;
+    the closed-loop roots are well conditioned and decide. Checked against the roots at 50 digits."""
+    import mpmath
+
+    k = 1.1219908049602794
+    den = [1.0, 1.9173017373972976e-09, 2.262988865187066e-05, 2.080352693650674e-14, 1.280279650989872e-10,
+           -1.0077497280856961e-20]
+    L = control.tf([k], den)
+    with pytest.raises(stability.UndecidedLoopError):
+        stability.nichols_crossings(L)
+    with mpmath.workdps(50):
+        roots = mpmath.polyroots([mpmath.mpf(c) for c in np.polyadd(den, [k])], maxsteps=500, extraprec=300)
+        truth = all(mpmath.re(r) < 0 for r in roots)
+    assert stability.is_stable(L) == truth
+    # with a P that is certain, a disagreement is still an error (the safety net)
+    assert not stability._uncertain_real_parts([1.0, 1.0]).any()
