@@ -388,7 +388,7 @@ def unchanged_within(verdict, L0, reach_db, step_db=0.01):
 def test_clearance_is_the_distance_to_the_truth_changing(kind, tpl, phases, x, seed, on_grid):
     """clearance_db's sign agrees with satisfied, and |clearance| is the distance in dB along the
     loop's phase to where the brute-force verdict changes: the truth changes just beyond it (on one
-    side) and nowhere nearer (a sweep of 0.01 dB steps). At grid phases (stored bands) and off them
+    side, within 1e-9 to 1e-6 dB) and nowhere nearer (a sweep of 0.01 dB steps). At grid phases (stored bands) and off them
     (bands computed at the loop's phase)."""
     try:
         b, spec = make_bound(kind, tpl, x, phases)
@@ -405,8 +405,13 @@ def test_clearance_is_the_distance_to_the_truth_changing(kind, tpl, phases, x, s
     assert np.array_equal((c > 0)[ok], sat[ok]) and np.array_equal(sat[ok], t[ok])
     a = np.abs(c)
     edge = ok & np.isfinite(a)
-    beyond = 10 ** ((a[edge] + 1e-6 + 1e-9 * a[edge]) / 20)
-    flips = (verdict(L0[edge] * beyond) != t[edge]) | (verdict(L0[edge] / beyond) != t[edge])
+    # just beyond the edge, at steps from 1e-9 to 1e-6 dB: a band can be as thin as 2e-7 dB (a plant
+    # whose forbidden region only touches the loop's phase; make fuzz found one), so a single step of
+    # 1e-6 dB may jump over it
+    flips = np.zeros(edge.sum(), dtype=bool)
+    for step in (1e-9, 1e-8, 1e-7, 1e-6):
+        beyond = 10 ** ((a[edge] + step * np.maximum(1.0, a[edge])) / 20)
+        flips |= (verdict(L0[edge] * beyond) != t[edge]) | (verdict(L0[edge] / beyond) != t[edge])
     assert flips.all(), (c[edge], L0[edge])
     assert unchanged_within(verdict, L0[ok], np.maximum(a[ok] - 1e-6, 0.0)).all()
 
