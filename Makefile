@@ -35,10 +35,13 @@ test: install
 	rc=$$?; if [ $$rc -eq 5 ]; then echo "pytest collected no tests: a failure" >&2; exit 1; fi; exit $$rc
 
 ## make fuzz: the property tests alone (pytest -m property) at 10,000 examples each (FUZZ_EXAMPLES= to change),
-## counting every failing example; prints a table of examples, failures and seconds per property
+## counting every failing example; prints a table of examples, failures and seconds per property.
+## The properties run in parallel, one pytest-xdist worker a core (FUZZ_WORKERS= to change)
 FUZZ_EXAMPLES ?= 10000
+FUZZ_WORKERS ?= $(shell nproc 2>/dev/null || echo 2)
 fuzz: install
-	@MPLBACKEND=Agg QFTEDU_FUZZ=1 QFTEDU_EXAMPLES=$(FUZZ_EXAMPLES) $(BIN)/python -m pytest -m property -q tests
+	@MPLBACKEND=Agg QFTEDU_FUZZ=1 QFTEDU_EXAMPLES=$(FUZZ_EXAMPLES) $(BIN)/python -m pytest -m property -q \
+	    -n $(FUZZ_WORKERS) --dist worksteal tests
 
 ## make bench: the benchmarks (benchmarks/run.py): writes benchmarks/results.json and prints a table
 bench: install

@@ -37,7 +37,7 @@ def _close_figures():
 
 from hypothesis import HealthCheck, settings  # noqa: E402
 
-from properties import FUZZ, fuzz_counts, fuzz_report  # noqa: E402
+from properties import FUZZ, fuzz_collect, fuzz_counts, fuzz_record, fuzz_report  # noqa: E402
 
 _QUIET = [HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.filter_too_much]
 settings.register_profile(
@@ -49,6 +49,12 @@ settings.register_profile(
 settings.load_profile("fuzz" if FUZZ else "ci")
 
 
+def pytest_runtest_logreport(report):
+    for key, record in getattr(report, "user_properties", ()):
+        if key == "qftedu_fuzz":
+            fuzz_collect(record)
+
+
 def pytest_terminal_summary(terminalreporter):
     if FUZZ:
         terminalreporter.write_line(fuzz_report())
@@ -56,13 +62,15 @@ def pytest_terminal_summary(terminalreporter):
 
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_makereport(item, call):
-    """In fuzz mode a property whose examples failed (counted, not raised) is reported failed."""
+    """In fuzz mode a property whose examples failed (counted, not raised) is reported failed, and
+    every property's report carries its counts (to the table, from whichever process ran it)."""
     outcome = yield
     report = outcome.get_result()
     fn = getattr(item, "function", None)
-    if FUZZ and call.when == "call" and report.passed and fn is not None:
+    if FUZZ and call.when == "call" and fn is not None and fuzz_counts(fn.__name__):
+        report.user_properties.append(("qftedu_fuzz", fuzz_record(fn.__name__)))
         c = fuzz_counts(fn.__name__)
-        if c and c["failures"]:
+        if report.passed and c["failures"]:
             report.outcome = "failed"
             report.longrepr = (f"{c['failures']} of {c['examples']} examples failed, e.g.\n"
                                + "\n".join(c["first"]))

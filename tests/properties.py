@@ -70,18 +70,43 @@ def fuzz_counts(name: str):
     return _COUNTS.get(name)
 
 
-def fuzz_failures() -> int:
-    return sum(c["failures"] for c in _COUNTS.values())
+def fuzz_record(name: str) -> dict:
+    """What a test report carries of the property named ``name``: this process's counts so far, with
+    the process's name (a pytest-xdist worker's id, or "main"), for :func:`fuzz_collect`."""
+    return {"worker": os.environ.get("PYTEST_XDIST_WORKER", "main"), "name": name,
+            "counts": dict(_COUNTS.get(name, {}))}
+
+
+_REPORTED: dict = {}   # (worker, property) -> that worker's counts so far, as its last report carried
+
+
+def fuzz_collect(record: dict) -> None:
+    """Keeps a report's :func:`fuzz_record` (in the process that prints the table: with pytest-xdist
+    the controller, which runs no test itself)."""
+    if record["counts"]:
+        _REPORTED[(record["worker"], record["name"])] = record["counts"]
+
+
+def _merged() -> dict:
+    """Every worker's counts, summed per property."""
+    out: dict = {}
+    for (_, name), c in sorted(_REPORTED.items()):
+        m = out.setdefault(name, {"examples": 0, "failures": 0, "first": [], "seconds": 0.0})
+        for k in ("examples", "failures", "seconds"):
+            m[k] += c[k]
+        m["first"] = (m["first"] + list(c["first"]))[:3]
+    return out
 
 
 def fuzz_report() -> str:
-    """A table of the properties run: examples, failures and time."""
+    """A table of the properties run (over every worker): examples, failures and time."""
+    counts = _merged()
     lines = ["", "property fuzzing: examples, failing examples, seconds",
              f"{'property':58s} {'examples':>9s} {'failures':>9s} {'seconds':>9s}"]
-    for name, c in sorted(_COUNTS.items()):
+    for name, c in sorted(counts.items()):
         lines.append(f"{name:58s} {c['examples']:9d} {c['failures']:9d} {c['seconds']:9.1f}")
         lines += [f"    e.g. {f}" for f in c["first"]]
-    total = sum(c["examples"] for c in _COUNTS.values())
-    lines.append(f"{'total':58s} {total:9d} {fuzz_failures():9d} "
-                 f"{sum(c['seconds'] for c in _COUNTS.values()):9.1f}")
+    total = sum(c["examples"] for c in counts.values())
+    lines.append(f"{'total':58s} {total:9d} {sum(c['failures'] for c in counts.values()):9d} "
+                 f"{sum(c['seconds'] for c in counts.values()):9.1f}")
     return "\n".join(lines)
