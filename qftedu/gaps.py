@@ -70,6 +70,9 @@ PROBES = 3
 ROUNDS = 4
 #: Per-point specs: a gap is confirmed when a polishing round moves neither edge by more than this (dB).
 EDGE_TOL_DB = 1e-6
+#: Per-point specs: the polishing ranks its starts from the (questions × candidates) table of answers
+#: while it has at most this many cells, and by one sweep through the sorted intervals beyond.
+TABLE_CELLS = 2 ** 16
 
 
 class GapWarning(UserWarning):
@@ -528,50 +531,68 @@ _QUESTIONS = (
 )
 
 
-def _prefix_top(key, order_by, owner, k: int):
-    """For each prefix of the entries sorted by ``order_by``: the indices (into the unsorted entries)
-    of the entries with the ``k`` largest ``key`` among them, one per ``owner`` (its best), −1
-    where fewer; (n + 1, k), row m for the first m entries."""
+def _prefix_top(key, order_by, owner, k: int, at):
+    """For prefixes of the entries sorted by ``order_by``, the first ``at[j]`` entries for each j: the
+    indices (into the unsorted entries) of the entries with the ``k`` largest ``key`` among them, one
+    per ``owner`` (its best), −1 where fewer; (len(at), k). One sweep through the sorted entries,
+    stopping at the longest prefix asked for."""
     order = np.argsort(order_by, kind="stable")
-    best = np.full((order.size + 1, k), -1)
-    vals, idx = [], []
-    for m, e in enumerate(order, start=1):
-        if owner[e] in (owner[i] for i in idx):
-            j = next(j for j, i in enumerate(idx) if owner[i] == owner[e])
-            if key[e] <= vals[j]:
-                best[m, :len(idx)] = idx
+    keys, owners = key[order].tolist(), owner[order].tolist()
+    at = np.asarray(at, dtype=int)
+    best = np.full((at.size, k), -1)
+    asked = np.argsort(at, kind="stable")
+    stops, p = at[asked].tolist(), 0
+    vals, own, idx = [], [], []           # the top so far, by descending key
+    for m in range(len(keys) + 1):
+        while p < len(stops) and stops[p] == m:
+            best[asked[p], :len(idx)] = idx
+            p += 1
+        if p == len(stops) or m == len(keys):
+            break
+        v, o = keys[m], owners[m]
+        if o in own:
+            j = own.index(o)
+            if v <= vals[j]:
                 continue
-            del vals[j], idx[j]
-        if len(idx) < k or key[e] > vals[-1]:
-            pos = sum(v >= key[e] for v in vals)
-            vals.insert(pos, key[e])
-            idx.insert(pos, e)
-            del vals[k:], idx[k:]
-        best[m, :len(idx)] = idx
-    return order, best
+            del vals[j], own[j], idx[j]
+        elif len(vals) == k and v <= vals[-1]:
+            continue
+        j = 0
+        while j < len(vals) and vals[j] >= v:
+            j += 1
+        vals.insert(j, v), own.insert(j, o), idx.insert(j, m)
+        del vals[k:], own[k:], idx[k:]
+    return np.where(best >= 0, order[np.maximum(best, 0)], -1)
 
 
 def _best_starts(kind: int, lo, hi, values):
     """The candidates (rows of lo, hi: (c, 2) intervals, dB, NaN where absent) to start the local
     searches of question ``kind`` (see :data:`_QUESTIONS`) from, for each value (dB): the STARTS
-    with the best answers, found without the (values × candidates) table. Kind 0 ranks the
-    intervals that start at or below v by their top, kind 1 those that reach v or above by their
-    bottom (both exact); kind 2 (how deep inside a band v lies; v sits in a gap of these very
-    intervals, so every interval lies below or above it) takes the best of both rankings by its own
-    score. Returns (indices (q, STARTS), whether each is a real candidate)."""
+    with the best answers. Up to TABLE_CELLS (values × candidates), straight from the table of
+    answers; beyond, without it: kind 0 ranks the intervals that start at or below v by their top,
+    kind 1 those that reach v or above by their bottom (both exact); kind 2 (how deep inside a band
+    v lies; v sits in a gap of these very intervals, so every interval lies below or above it) takes
+    the best of both rankings by its own score. Returns (indices (q, STARTS), whether each is a real
+    candidate)."""
     values = np.asarray(values, dtype=float)
     flat_lo, flat_hi = lo.ravel(), hi.ravel()
     real = np.flatnonzero(~np.isnan(flat_lo) & ~np.isnan(flat_hi))
     if not real.size:
         return np.zeros((values.size, STARTS), dtype=int), np.zeros((values.size, STARTS), dtype=bool)
+    if values.size * lo.shape[0] <= TABLE_CELLS:
+        absent = np.isnan(lo) | np.isnan(hi)
+        table = _QUESTIONS[kind](np.where(absent, np.nan, lo)[None], np.where(absent, np.nan, hi)[None],
+                                 values[:, None, None])
+        top = np.argsort(-np.where(np.isnan(table), -np.inf, table), axis=1, kind="stable")[:, :STARTS]
+        fine = np.take_along_axis(table, top, axis=1) > -np.inf      # (NaN compares False)
+        pad = STARTS - top.shape[1]
+        return np.pad(top, ((0, 0), (0, pad))), np.pad(fine, ((0, 0), (0, pad)))
     L, H, owner = flat_lo[real], flat_hi[real], real // lo.shape[1]
     picks = []
     if kind in (0, 2):   # entries with L <= v: a prefix of the order by L; the largest H among them
-        order, best = _prefix_top(H, L, owner, STARTS)
-        picks.append(best[np.searchsorted(L[order], values, side="right")])
+        picks.append(_prefix_top(H, L, owner, STARTS, np.searchsorted(np.sort(L), values, side="right")))
     if kind in (1, 2):   # entries with H >= v: a prefix of the order by -H; the largest -L among them
-        order, best = _prefix_top(-L, -H, owner, STARTS)
-        picks.append(best[np.searchsorted(-H[order], -values, side="right")])
+        picks.append(_prefix_top(-L, -H, owner, STARTS, np.searchsorted(np.sort(-H), -values, side="right")))
     top = np.concatenate(picks, axis=1)
     if kind == 2 and top.size:   # the best STARTS of both rankings by the depth score itself, once each
         e = np.where(top >= 0, top, 0)

@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from properties import counted, examples
-from qftedu import Template, UncertainPlant, bounds
+from qftedu import Template, UncertainPlant, bounds, gaps
 from qftedu.cases import horowitz as hz
 from qftedu.cases import toolbox_example1 as ex
 from qftedu.gaps import GapCheck, GapWarning, confirm_gaps, gaps_at
@@ -279,11 +279,13 @@ def _intervals(draw):
 
 @pytest.mark.property
 @settings(max_examples=examples(300), deadline=None)
-@given(_intervals(), st.integers(0, 2), st.lists(st.integers(-24, 24), min_size=1, max_size=6))
+@given(_intervals(), st.integers(0, 2), st.lists(st.integers(-24, 24), min_size=1, max_size=6),
+       st.sampled_from([0, gaps.TABLE_CELLS]))
 @counted
-def test_best_starts_are_the_best_of_the_table(iv, kind, values):
+def test_best_starts_are_the_best_of_the_table(iv, kind, values, table_cells):
     """gaps._best_starts picks, for each value, candidates whose answers to the question are the
-    STARTS best of the whole table (one per candidate; NaN slots and empty tables included). Kind 2
+    STARTS best of the whole table (one per candidate; NaN slots and empty tables included), both
+    from the table itself and (TABLE_CELLS = 0) by its sweep through the sorted intervals. Kind 2
     asks about values in a gap of every interval (its precondition), so they are drawn outside."""
     from qftedu.gaps import _QUESTIONS, STARTS, _best_starts
     lo, hi = iv
@@ -292,7 +294,11 @@ def test_best_starts_are_the_best_of_the_table(iv, kind, values):
         v = v[~np.any((lo <= v[:, None, None]) & (v[:, None, None] <= hi), axis=(1, 2))]
         if not v.size:
             return
-    top, fine = _best_starts(kind, lo, hi, v)
+    default, gaps.TABLE_CELLS = gaps.TABLE_CELLS, table_cells
+    try:
+        top, fine = _best_starts(kind, lo, hi, v)
+    finally:
+        gaps.TABLE_CELLS = default
     assert top.shape == fine.shape == (v.size, STARTS)
     for q in range(v.size):
         table = _QUESTIONS[kind](lo, hi, np.full((lo.shape[0], 1), v[q])) if lo.size else np.zeros(0)
