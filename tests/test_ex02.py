@@ -6,7 +6,7 @@ import pytest
 from scipy.optimize import brentq
 
 from qftedu.check import ex02
-from wrong_answers import accepts, rejects
+from wrong_answers import accepts, rejects, tolerance_edges
 
 # --- independent truths -------------------------------------------------------------------------
 M1 = 1.5
@@ -157,10 +157,4 @@ def test_q3b_peak_reading():
 ], ids=lambda v: getattr(v, "__name__", None))
 def test_the_edge_of_each_tolerance(check, args, i, tol, kind):
     """0.8 of the tolerance passes on either side, 1.2 of it fails: the window is where the docstring says."""
-    for factor, ok in ((0.8, True), (-0.8, True), (1.2, False), (-1.2, False)):
-        a = list(args)
-        a[i] = a[i] * (1 + factor * tol) if kind == "rel" else a[i] + factor * tol
-        if ok:
-            accepts(check, *a)
-        else:
-            rejects(check, *a, hidden=args)
+    tolerance_edges(check, args, i, tol, kind)

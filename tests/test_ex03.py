@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from qftedu.check import ex03
-from wrong_answers import accepts, rejects
+from wrong_answers import accepts, rejects, tolerance_edges
 
 
 def _rhp(char):
@@ -164,11 +164,5 @@ def test_q4b_nmp_reason():
     (ex03.minimum_gain, (K6,), 0, 0.01, "rel"),
 ], ids=lambda v: getattr(v, "__name__", None))
 def test_the_edge_of_each_tolerance(check, args, i, tol, kind):
-    """0.8 of the tolerance passes on either side, 1.2 of it fails."""
-    for factor, ok in ((0.8, True), (-0.8, True), (1.2, False), (-1.2, False)):
-        a = list(args)
-        a[i] = a[i] * (1 + factor * tol) if kind == "rel" else a[i] + factor * tol
-        if ok:
-            accepts(check, *a)
-        else:
-            rejects(check, *a, hidden=args)
+    """0.8 of the tolerance passes on either side, 1.2 of it fails: the window is where the docstring says."""
+    tolerance_edges(check, args, i, tol, kind)

@@ -45,3 +45,16 @@ def accepts(check, *answer, **kw):
     result = check(*answer, **kw)
     assert result, f"{check.__module__}.{check.__name__} rejected a right answer {answer!r}: {result.message}"
     return result
+
+
+def tolerance_edges(check, args, i, tol, kind):
+    """The window of answer ``i`` of ``check`` is where its docstring says: the right answers
+    ``args`` moved by 0.8 of the tolerance ``tol`` (a fraction for ``kind`` "rel", in the answer's
+    unit for "abs") pass on either side, moved by 1.2 of it they fail."""
+    for factor, ok in ((0.8, True), (-0.8, True), (1.2, False), (-1.2, False)):
+        a = list(args)
+        a[i] = a[i] * (1 + factor * tol) if kind == "rel" else a[i] + factor * tol
+        if ok:
+            accepts(check, *a)
+        else:
+            rejects(check, *a, hidden=args)
