@@ -124,11 +124,34 @@ def test_blitted_frames_show_what_a_full_draw_shows(ipympl, make, drive):
         assert screen.frames == n + 1 and not w.fig.stale
         truth = whole(w)
         assert screen.image.shape == truth.shape
-        # (where two axes touch, a changing artist of the first is drawn after the second's tick
-        # labels: a few pixels may round one level apart; nothing more)
+        # Unchanging text above a changing artist (legends, labels) is laid over each frame as an
+        # image of itself: where it covers a pixel partly, the blend rounds up to 2 levels (of 255)
+        # apart from drawing it there; a stale or misplaced artist differs by far more
         diff = np.abs(screen.image.astype(int) - truth.astype(int)).max(axis=-1)
-        assert diff.max() <= 2 and np.count_nonzero(diff) <= 50, \
-            f"change {k}: {np.count_nonzero(diff)} pixels differ from the whole figure, by up to {diff.max()}"
+        assert diff.max() <= 2, \
+            f"change {k}: {np.count_nonzero(diff > 2)} pixels differ from the whole figure, by up to {diff.max()}"
+
+
+@pytest.mark.parametrize("make, control", [
+    (LoopShaper, lambda w: w.sliders[0][0]), (NicholsExplorer, lambda w: w.gain), (StabilityExplorer, lambda w: w.gain),
+    (TemplateExplorer, lambda w: w.frequency), (BoundExplorer, lambda w: w.phase), (PIDExplorer, lambda w: w.kp),
+    (PrefilterDesigner, lambda w: w.wn),
+])
+def test_a_drag_redraws_only_what_changes(ipympl, make, control):
+    """Small moves of the control a student drags redraw the changing artists alone: no full draw
+    (a whole figure takes several times longer), except where an axis limit moves on to its next
+    nice step (at most 1 of 10 moves); the unchanging text above them is laid over as an image."""
+    w = make()
+    w.fig.canvas.draw()
+    full = []
+    draw = w.fig.canvas.draw
+    w.fig.canvas.draw = lambda *a, **k: (full.append(1), draw(*a, **k))[1]
+    c = control(w)
+    span = c.max - c.min
+    for k in range(10):
+        c.value = min(c.max, max(c.min, c.value + (1 if k % 2 == 0 else -0.6) * 0.002 * span))
+    assert len(full) <= 1, f"{len(full)} of 10 small moves drew the whole figure"
+    assert any(w._images.values()), "no unchanging text kept as an image"
 
 
 def test_updates_from_the_browser_are_coalesced(ipympl):

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import asyncio
 import html
+import itertools
 import struct
 import sys
 import time
@@ -43,7 +44,10 @@ from contextlib import contextmanager
 
 import ipywidgets as widgets
 import matplotlib as mpl
+import matplotlib.legend
+import matplotlib.offsetbox
 import matplotlib.pyplot as plt
+import matplotlib.text
 import numpy as np
 
 #: Updates from the browser at most this often (s) during a drag: 25 frames a second.
@@ -105,6 +109,60 @@ def nice_limits(lo: float, hi: float, pad: float = 0.15, min_span: float = 0.0):
 from . import _layout
 
 
+def set_limits(ax, xlim=None, ylim=None):
+    """Set an axes' limits (data units) only where they differ from the present ones: setting equal
+    limits still marks the figure changed, and a changed figure is drawn whole (see Widget)."""
+    if xlim is not None and tuple(ax.get_xlim()) != tuple(float(v) for v in xlim):
+        ax.set_xlim(*xlim)
+    if ylim is not None and tuple(ax.get_ylim()) != tuple(float(v) for v in ylim):
+        ax.set_ylim(*ylim)
+
+
+def set_text(text, value: str):
+    """Set a Text artist's string (a title, an axis label) only if it differs (as :func:`set_limits`)."""
+    if text.get_text() != value:
+        text.set_text(value)
+
+
+#: Artists slow to draw (text), kept as an image when they do not change (see Widget._restack).
+_SLOW = (mpl.text.Text, mpl.legend.Legend, mpl.offsetbox.OffsetBox)
+
+
+def _image_of(artists, renderer):
+    """The artists drawn alone on a transparent canvas the size of ``renderer``'s: (row, column,
+    RGBA pixels) of the smallest rectangle holding what they drew (rows from the top), or None if
+    they drew nothing."""
+    from matplotlib.backends.backend_agg import RendererAgg
+
+    if not artists:
+        return None
+    alone = RendererAgg(int(renderer.width), int(renderer.height), renderer.dpi)
+    for a in artists:
+        a.draw(alone)
+    pixels = np.asarray(alone.buffer_rgba())
+    rows, cols = np.nonzero(pixels[:, :, 3].any(axis=1)), np.nonzero(pixels[:, :, 3].any(axis=0))
+    if not rows[0].size:
+        return None
+    r0, r1, c0, c1 = rows[0][0], rows[0][-1] + 1, cols[0][0], cols[0][-1] + 1
+    return int(r0), int(c0), pixels[r0:r1, c0:c1].copy()
+
+
+def _lay_over(renderer, row, col, image):
+    """Lay an RGBA image (straight alpha, as Agg keeps it) over the renderer's pixels from (row, col)
+    (rows from the top): the "over" operator, as drawing its artists there would blend them (to
+    within one level of rounding at partly covered pixels)."""
+    buf = np.asarray(renderer.buffer_rgba())
+    h, w = image.shape[:2]
+    dst = buf[row:row + h, col:col + w]
+    src = image.astype(np.float32)
+    a = src[:, :, 3:] / 255.0
+    da = dst[:, :, 3:].astype(np.float32) / 255.0
+    out_a = a + da * (1.0 - a)
+    rgb = (src[:, :, :3] * a + dst[:, :, :3] * (da * (1.0 - a))) / np.maximum(out_a, 1e-12)
+    dst[:, :, :3] = np.rint(rgb).astype(np.uint8)
+    dst[:, :, 3] = np.rint(255.0 * out_a[:, :, 0]).astype(np.uint8)
+
+
 @contextmanager
 def _sized_canvas(figsize):
     """Within this context, an ipympl canvas is created with the size of a ``figsize`` (inches)
@@ -137,6 +195,7 @@ class Widget:
             fig, axes = plt.subplot_mosaic(mosaic, figsize=figsize)
         canvas = fig.canvas
         self._dynamic, self._layer, self._background, self._static = [], [], None, None
+        self._segments, self._images = [], {}
         self._last_update, self._timer = -1e9, None
         if isinstance(canvas, widgets.DOMWidget):
             canvas.header_visible = False
@@ -160,27 +219,34 @@ class Widget:
         self._dynamic += artists
 
     def _restack(self):
-        """The artists drawn at every frame (``self._layer``, in matplotlib's drawing order): the
-        changing ones and every artist of their axes drawn after the first of them (a legend,
-        markers, labels, the axes' frames above a curve), so that each frame stacks them as a whole
-        draw does; tick marks and labels excepted (drawn under curves, unless a changing artist
-        lies below them). The layer is animated: the cached background holds the rest."""
+        """The artists drawn at every frame, in matplotlib's drawing order: per axes, the changing
+        ones and every artist drawn after the first of them (a legend, markers, labels, the axes'
+        frames above a curve), so that each frame stacks them as a whole draw does; tick marks and
+        labels excepted (drawn under curves, unless a changing artist lies below them). They form
+        ``self._segments``, runs of artists each drawn at every frame or, for a run of unchanging
+        artists holding text (legends, labels: slow to draw), kept as an image made at each full
+        draw and laid over the frame in its place (:meth:`_draw_layer`). All of them are animated:
+        the cached background holds the rest."""
         if not self._blits:
             return
         dynamic = {id(a) for a in self._dynamic}
         for a in self._layer:
             a.set_animated(False)
-        layer = []
+        layer, segments = [], []
         for ax in sorted(self.fig.axes, key=lambda a: a.get_zorder()):
+            ticks = {id(ax.xaxis), id(ax.yaxis)}
             order = sorted((a for a in ax.get_children() if a is not ax.patch), key=lambda a: a.get_zorder())
             first = next((k for k, a in enumerate(order) if id(a) in dynamic), None)
             if first is None:
                 continue
-            ticks = {id(ax.xaxis), id(ax.yaxis)}
-            layer += [a for a in order[first:] if id(a) not in ticks]
+            run = [a for a in order[first:] if id(a) not in ticks]
+            layer += run
+            for changing, part in itertools.groupby(run, key=lambda a: id(a) in dynamic):
+                part = list(part)
+                segments.append((part, not changing and any(isinstance(a, _SLOW) for a in part)))
         for a in layer:
             a.set_animated(True)
-        self._layer = layer
+        self._layer, self._segments, self._images = layer, segments, {}
 
     def _on_full_draw(self, event):
         """After every full draw: keep the image of the static figure (and what it showed), then
@@ -190,15 +256,24 @@ class Widget:
             return
         self._background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
         self._static = self._static_state()
+        renderer = self.fig.canvas.get_renderer()
+        self._images = {k: _image_of(part, renderer) for k, (part, kept) in enumerate(self._segments) if kept}
         self._draw_layer()
 
     def _draw_layer(self):
-        """Draw the layer over the background. Drawing a legend marks its parts, and so the figure,
-        as changed; the figure is then marked unchanged again, or IPython's post-execute hook
-        (run after every widget message) would ask the browser for a full draw, whose layer would
-        ask again, for ever."""
-        for a in self._layer:
-            self.fig.draw_artist(a)
+        """Draw the layer over the background, segment by segment: the artists, or the image kept
+        of them (none yet before the first full draw: then the artists). Drawing a legend marks its
+        parts, and so the figure, as changed; the figure is then marked unchanged again, or
+        IPython's post-execute hook (run after every widget message) would ask the browser for a
+        full draw, whose layer would ask again, for ever."""
+        renderer = self.fig.canvas.get_renderer()
+        for k, (part, kept) in enumerate(self._segments):
+            if kept and k in self._images:
+                if self._images[k] is not None:
+                    _lay_over(renderer, *self._images[k])
+            else:
+                for a in part:
+                    self.fig.draw_artist(a)
         self.fig.stale = False
 
     def _static_state(self):

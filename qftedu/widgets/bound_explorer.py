@@ -11,7 +11,7 @@ from .. import bounds, plotting
 from ..specs import allowed_spread_db
 from ..cases import horowitz
 from . import _layout
-from ._base import Widget
+from ._base import Widget, set_limits, set_text
 
 __all__ = ["BoundExplorer"]
 
@@ -108,6 +108,7 @@ class BoundExplorer(Widget):
         self.scan_bad, = axs.plot(nan, nan, color="C3", lw=6, alpha=0.25, solid_capstyle="butt")
         axs.set_xlabel("|L0| along this phase (dB)")
         axs.set_xlim(*MAG_RANGE)
+        axs.title.set_fontsize(9)
         self.ax_scan = axs
         self._animate(*self.above_line.lines, *self.below_line.lines, self.cut_line, self.edge_dots, self.tpl_dots,
                       self.nominal_dot, self.scan_line, self.limit_line, self.scan_dot, self.scan_bad, axs.title)
@@ -169,9 +170,9 @@ class BoundExplorer(Widget):
             self.scan_bad.set_data([np.nan], [np.nan])
             self.scan_dot.set_data([mag], [self.spread_db])
             self.limit_line.set_ydata([np.nan, np.nan])
-            self.ax_scan.set_ylim(0, 20)
-            self.ax_scan.set_ylabel("closed-loop spread (dB)")
-            self.ax_scan.set_title("no tracking spec here", fontsize=9)
+            set_limits(self.ax_scan, ylim=(0, 20))
+            set_text(self.ax_scan.yaxis.label, "closed-loop spread (dB)")
+            self.ax_scan.title.set_text("no tracking spec here")
             self.readout.value = (f"ω = {w:g} rad/s has no tracking specification (only up to "
                                   f"{max(self.delta_db):g} rad/s): choose <i>margin</i> or a lower frequency. "
                                   f"Spread over the template at L0 = ({phi:.0f}°, {mag:.1f} dB): "
@@ -183,13 +184,13 @@ class BoundExplorer(Widget):
             self.limit_db = float(self.delta_db[w])
             value, name, lim_name = self.spread_db, "closed-loop spread", f"δ = {self.limit_db:.2f} dB"
             scan = s_spread
-            self.ax_scan.set_ylabel("closed-loop spread (dB)")
+            set_text(self.ax_scan.yaxis.label, "closed-loop spread (dB)")
             ylim = (0.0, max(4.0 * self.limit_db, 6.0))
         else:
             self.limit_db = float(_db(self.M))
             value, name, lim_name = self.max_T_db, "largest |T|", f"20·log₁₀M = {self.limit_db:.2f} dB"
             scan = s_top
-            self.ax_scan.set_ylabel("largest |T| over the template (dB)")
+            set_text(self.ax_scan.yaxis.label, "largest |T| over the template (dB)")
             ylim = (-20.0, 20.0)
         self.excess_db = float(value - self.limit_db)
         self.scan_line.set_ydata(scan)
@@ -197,8 +198,8 @@ class BoundExplorer(Widget):
         self.scan_bad.set_data(SCAN_DB, bad)
         self.scan_dot.set_data([mag], [np.clip(value, *ylim)])
         self.limit_line.set_ydata([self.limit_db, self.limit_db])
-        self.ax_scan.set_ylim(*ylim)
-        self.ax_scan.set_title(f"{self.spec.value} at ∠L0 = {phi:.0f}°", fontsize=9)
+        set_limits(self.ax_scan, ylim=ylim)
+        self.ax_scan.title.set_text(f"{self.spec.value} at ∠L0 = {phi:.0f}°")   # (animated)
 
         # the bound of this frequency, and its edges at the current phase
         (pa, ma), (pb, mb) = self._bound_lines(bs, j_b)

@@ -9,7 +9,7 @@ import numpy as np
 from .. import nichols, plotting, stability
 from ..systems import as_siso, closed_loop_poles, default_frequencies, frequency_response
 from . import _layout
-from ._base import Widget, nice_ceil
+from ._base import Widget, nice_ceil, set_limits
 
 __all__ = ["StabilityExplorer", "PRESETS"]
 
@@ -135,8 +135,7 @@ class StabilityExplorer(Widget):
         self.cl_poles.set_offsets(np.c_[self.poles.real, self.poles.imag])
         allp = np.concatenate([ol, self.poles])
         lim = nice_ceil(1.2 * max(1.0, np.max(np.abs(allp))))
-        self.ax_s.set_xlim(-lim, lim)
-        self.ax_s.set_ylim(-lim, lim)
+        set_limits(self.ax_s, (-lim, lim), (-lim, lim))
         rows = "".join(
             f"<tr><td>{c.where}</td><td>{c.omega:.4g}</td><td>{c.phase_deg:.0f}°</td>"
             f"<td>{'∞' if np.isinf(c.mag_db) else f'{c.mag_db:.2f}'}</td><td>{c.direction:+g}</td></tr>"
