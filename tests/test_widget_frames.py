@@ -180,3 +180,34 @@ def test_updates_from_the_browser_are_coalesced(ipympl):
     calls.clear()
     w.gain.value = 1.5                  # from code: at once
     assert calls == [1.5]
+
+
+def test_a_slow_widget_previews_a_drag_and_updates_when_it_rests(ipympl):
+    """The LP shaper (an LP per update): values from the browser move the requested window at once,
+    with no LP solved; one update (one LP) runs when the drag has rested ``settle`` seconds, with
+    the last value; its readout then no longer says it waits."""
+    w = LPShaper()
+    screen = Screen(w)
+    w.fig.canvas.draw()
+    solves = []
+    solve = w._solve
+    w._solve = lambda: (solves.append(w.centre.value), solve())[1]
+    start = w.centre.value
+
+    async def drag():
+        for k in range(1, 9):
+            n = screen.frames
+            w.centre._property_lock = {"value": start + k}
+            try:
+                w.centre.value = start + k
+            finally:
+                w.centre._property_lock = {}
+            assert screen.frames == n + 1 and w.request_patch.get_x() == pytest.approx(start + k - w.width.value / 2)
+            await asyncio.sleep(0.01)
+        assert solves == [] and "rests" in w.readout.value
+        await asyncio.sleep(w.settle + 0.5)
+
+    with ThreadPoolExecutor(1) as pool:
+        pool.submit(asyncio.run, drag()).result()
+    assert solves == [start + 8] and "rests" not in w.readout.value
+    assert w.solution.windows[w.selected][0] == pytest.approx(start + 8 - w.width.value / 2, abs=1.0)

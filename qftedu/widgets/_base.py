@@ -22,7 +22,10 @@ Coalescing. A drag sends a slider value per pointer move, faster than a figure c
 applied to the widget's state at once, but ``update()`` for values from the browser runs at most
 once every :data:`FRAME_PERIOD` seconds: the first at once, the latest one FRAME_PERIOD after the
 last (so the final state is always drawn, and the kernel never falls behind a drag). Values set
-by code (a notebook cell, a test) update at once.
+by code (a notebook cell, a test) update at once. A widget whose update takes longer than a frame
+(the LP shaper solves an LP) sets :attr:`Widget.settle`: a slider's values from the browser are
+shown at once by its cheap :meth:`Widget.preview`, and ``update()`` runs when the drag has rested
+``settle`` seconds.
 
 An ipympl canvas is opened with its size in pixels (:func:`_sized_canvas`). ipympl gives a new
 canvas the size (0, 0) and sends the real one only when the browser reports it is ready; the
@@ -186,6 +189,9 @@ class Widget:
     """Base class: subclasses build ``self.controls`` and the axes, then call ``self._finish()``."""
 
     title = ""
+    #: None, or the rest (s) a slider drag must make before :meth:`update` runs for values from the
+    #: browser, which :meth:`preview` shows meanwhile (for an update slower than a frame).
+    settle = None
 
     def _figure(self, figsize, mosaic):
         """A figure with axes laid out by ``plt.subplot_mosaic(mosaic)``; returns the axes dict.
@@ -317,6 +323,11 @@ class Widget:
     def update(self):  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def preview(self):  # pragma: no cover - for widgets with `settle`
+        """Show at once, cheaply, what a slider's new value from the browser changes, until the
+        update (see :attr:`settle`)."""
+        raise NotImplementedError
+
     def _changed(self, control=None):
         """A control changed: :meth:`update` now, or, for a value from the browser within
         FRAME_PERIOD of the last update, once FRAME_PERIOD after it (with the latest values)."""
@@ -325,6 +336,12 @@ class Widget:
             loop = asyncio.get_running_loop()
         except RuntimeError:
             loop = None
+        if self.settle is not None and from_browser and loop is not None and getattr(control, "continuous_update", False):
+            self.preview()
+            if self._timer is not None:
+                self._timer.cancel()
+            self._timer = loop.call_later(self.settle, self._late_update)
+            return
         wait = self._last_update + FRAME_PERIOD - time.monotonic()
         if not from_browser or loop is None or (wait <= 0 and self._timer is None):
             self._run_update()

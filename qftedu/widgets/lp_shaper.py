@@ -28,7 +28,7 @@ from ..shaping import lp
 from ..shaping.realise import fit_minimum_phase
 from ..systems import frequency_response
 from . import _layout
-from ._base import Widget
+from ._base import Widget, set_limits
 
 __all__ = ["LPShaper", "lp_bounds"]
 
@@ -47,6 +47,10 @@ def _converged(problem):
     """The converged LP design of ``problem`` with :func:`linear_program`'s defaults (cached: it
     takes about ten seconds)."""
     return lp.linear_program(problem.bounds, problem.nominal, u_contour=problem.u_contour, full_output=True)
+
+
+#: The readout's first line while a drag waits for the LP (see LPShaper.preview).
+_SOLVING = "<i>the LP is solved when the slider rests…</i><br>"
 
 
 class LPShaper(Widget):
@@ -83,6 +87,9 @@ class LPShaper(Widget):
     """
 
     title = "LP loop shaper: phase windows, realisability and objective → the optimal gain curve"
+    #: An LP takes about 0.1-0.3 s: a drag shows the requested window at once (:meth:`preview`) and
+    #: solves when the slider has rested this long (s).
+    settle = 0.15
 
     def __init__(self, problem=None, design=None, window_deg: float = 20.0, clearance=(0.2, 3.0),
                  corner_decades: float = 0.3, slope_max_db: float = 40.0, max_order: int = 12):
@@ -132,17 +139,17 @@ class LPShaper(Widget):
                                           value=first, description="bound at", layout=_layout.fit())
         self.centre = widgets.FloatSlider(value=float(np.round(self.centres[first] * 2) / 2), min=-360.0, max=0.0,
                                           step=0.5, description="centre (°)", readout_format=".1f",
-                                          continuous_update=False, layout=_layout.slider())
+                                          layout=_layout.slider())
         self.width = widgets.FloatSlider(value=float(window_deg), min=2.0, max=80.0, step=1.0,
                                          description="width (°)", readout_format=".0f",
-                                         continuous_update=False, layout=_layout.slider(),
+                                         layout=_layout.slider(),
                                          style={"description_width": "90px"})
         self.corner = widgets.FloatSlider(value=float(corner_decades), min=0.05, max=1.0, step=0.05,
                                           description="corner (dec)", readout_format=".2f",
-                                          continuous_update=False, layout=_layout.slider(),
+                                          layout=_layout.slider(),
                                           style={"description_width": "90px"})
         self.weight = widgets.FloatSlider(value=0.0, min=0.0, max=3.0, step=0.05, description="LF reward λ",
-                                          readout_format=".2f", continuous_update=False,
+                                          readout_format=".2f",
                                           layout=_layout.slider(), style={"description_width": "90px"})
         self.recentre = widgets.Button(description="re-centre", tooltip="windows and reference gains to the LP loop",
                                        layout=widgets.Layout(width="90px"))
@@ -225,7 +232,16 @@ class LPShaper(Widget):
         if self._quiet:
             return
         self.centres[self.selected] = float(value)
-        self.update()
+        self._changed(self.centre)
+
+    def preview(self):
+        """During a drag: the requested window moves at once; the LP is solved when the slider rests."""
+        a, b = self.windows[self.selected]
+        self.request_patch.set_x(a)
+        self.request_patch.set_width(b - a)
+        if not self.readout.value.startswith(_SOLVING):
+            self.readout.value = _SOLVING + self.readout.value
+        self._redraw()
 
     def _recentre(self):
         self.centres, self.m_ref = self.solution.loop_deg.copy(), self.solution.loop_db.copy()
@@ -316,10 +332,12 @@ class LPShaper(Widget):
             artist.set_data(np.concatenate(xs) if xs else [np.nan], np.concatenate(ys) if ys else [np.nan])
         if self.zoom.value:
             x0 = 5 * np.floor((a - 25) / 5)
-            self.ax_nichols.set(xlim=(x0, b + 25), ylim=(sol.loop_db[i] - 20, sol.loop_db[i] + 20),
-                                xticks=np.arange(x0, b + 25, 10))
+            xlim, ylim, ticks = (x0, b + 25), (sol.loop_db[i] - 20, sol.loop_db[i] + 20), np.arange(x0, b + 25, 10)
         else:
-            self.ax_nichols.set(xlim=(-360, -60), ylim=(-60, 70), xticks=np.arange(-360, -59, 45))
+            xlim, ylim, ticks = (-360, -60), (-60, 70), np.arange(-360, -59, 45)
+        set_limits(self.ax_nichols, xlim, ylim)
+        if not np.array_equal(self.ax_nichols.get_xticks(), ticks):
+            self.ax_nichols.set_xticks(ticks)
         self._draw_realisation()
         self._write_readout()
         self._redraw()
