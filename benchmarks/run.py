@@ -56,13 +56,31 @@ def loopshaper_update_ms():
 
 @bench("loopshaper_redraw_ms", "ms")
 def loopshaper_redraw_ms():
-    """A full Agg render of the LoopShaper's figure (what ipympl does, asynchronously, after an update)."""
+    """A full Agg render of the LoopShaper's figure (a whole draw: when limits, titles or the set of
+    artists change; a drag's frames are blitted, see loopshaper_frame_ms)."""
     import matplotlib
     matplotlib.use("Agg")
     from qftedu.widgets import LoopShaper
 
     ls = LoopShaper()
     return 1e3 * median_time(ls.fig.canvas.draw, repeat=11)
+
+
+@bench("loopshaper_frame_ms", "ms")
+def loopshaper_frame_ms():
+    """One frame of a LoopShaper drag as the kernel makes it for a browser's view: the update, the
+    changing artists drawn over the cached background, the unchanging text laid over, the changed
+    pixels encoded as a PNG frame (not sent: no browser here)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    from qftedu.widgets import LoopShaper
+
+    ls = LoopShaper()
+    ls.view.show_frame = lambda png, whole: None
+    ls.view._message(None, {"type": "ready", "ratio": 1.0}, [])
+    k = ls.sliders[0][0]
+    values = iter(k.value * (1 + 0.002 * np.sin(np.arange(1000))))
+    return 1e3 * median_time(lambda: setattr(k, "value", float(next(values))), repeat=21)
 
 
 _WIDGET_SPEED = {}

@@ -87,7 +87,7 @@ def measure(names=None, drags: int = 20, seconds: float = 3.0) -> dict:
                     page.add_init_script(drag.FRAME_CLOCK)
                     t0 = time.monotonic()
                     page.goto(f"http://127.0.0.1:{port}/voila/render/{files[name]}", timeout=180_000)
-                    figure = page.locator(".jupyter-matplotlib-figure").first
+                    figure = page.locator(".qftedu-figure").first
                     figure.wait_for(timeout=180_000)
                     settled(figure, 120)
                     first = time.monotonic() - t0

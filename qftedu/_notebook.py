@@ -4,8 +4,8 @@ With the ipympl backend every figure stays open (it is a live widget) until it i
 pyplot numbers new figures after the open ones. Re-running a cell (or *Run All*) therefore left the
 old figures of that cell open: the figure numbers counted up, memory grew, and after a few runs
 matplotlib warned "More than 20 figures have been opened". JupyterLab clears a cell's output when
-the cell is run again, so its old figures (plots and widgets' figures alike) are shown nowhere:
-:func:`close_figures_on_rerun` closes them then. Cells are known by the id the front end sends
+the cell is run again, so its old figures (plots, and the views of the course widgets' figures,
+which are not pyplot's) are shown nowhere: :func:`close_figures_on_rerun` closes them then. Cells are known by the id the front end sends
 (``cell_id``); a kernel driven without one (nbval, nbconvert, Voila run each cell once) is left as is.
 """
 from __future__ import annotations
@@ -20,6 +20,8 @@ def close_figures_on_rerun(ip) -> None:
         return
     import matplotlib.pyplot as plt
 
+    from .widgets._view import FigureView
+
     opened: dict[str, list] = {}      # cell id → the figures its last run opened
     before: dict[str, set] = {}
 
@@ -28,7 +30,7 @@ def close_figures_on_rerun(ip) -> None:
         if not cell:
             return
         for fig in opened.pop(cell, []):
-            plt.close(fig)
+            fig.close() if isinstance(fig, FigureView) else plt.close(fig)
         before[cell] = set(map(id, _open_figures()))
 
     def post_run_cell(result):
@@ -44,9 +46,12 @@ def close_figures_on_rerun(ip) -> None:
 
 
 def _open_figures():
+    """pyplot's open figures and the course widgets' open figure views."""
     from matplotlib._pylab_helpers import Gcf
 
-    return [m.canvas.figure for m in Gcf.get_all_fig_managers()]
+    from .widgets._view import FigureView
+
+    return [m.canvas.figure for m in Gcf.get_all_fig_managers()] + FigureView.open_views()
 
 
 def hide_figure_headers() -> None:

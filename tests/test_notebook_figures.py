@@ -41,10 +41,13 @@ def test_a_cell_run_again_closes_its_old_figures_and_only_those():
     other = run(ip, "b", lambda: plt.figure())
     for _ in range(25):                     # 25 runs: never more than 20 figures open
         fig = run(ip, "a", lambda: plt.subplots()[0])
-    for _ in range(2):                      # a widget's figure too
+    views = []
+    for _ in range(2):                      # a widget's figure too (its view: not a pyplot figure)
         widget = run(ip, "w", NicholsExplorer)
+        views.append(widget.view)
     open_ = set(plt.get_fignums())
-    assert open_ == {other.number, fig.number, widget.fig.number}
+    assert open_ == {other.number, fig.number}
+    assert views[0].comm is None and views[1].comm is not None
 
 
 def test_cells_without_an_id_are_left_alone():

@@ -1,5 +1,6 @@
-"""How widgets draw on an ipympl canvas (qftedu.widgets._base): blitting the changing artists over
-a cached background, the frames' PNG encoding, and the coalescing of a drag's updates.
+"""How widgets draw (qftedu.widgets._base, ._view): blitting the changing artists over a cached
+background, the frames sent to the browser's view and their PNG encoding, and the coalescing of a
+drag's updates.
 
 Truth: the same figure drawn whole by matplotlib (a frame built by blitting must show exactly the
 picture a full draw of the same state shows), Pillow's PNG decoder, matplotlib's own frame
@@ -24,36 +25,33 @@ def decode(data: bytes) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(data)).convert("RGBA"))
 
 
-@pytest.fixture
-def ipympl():
-    """The ipympl backend for this test (a canvas that is a widget, without a browser)."""
-    before = plt.get_backend()
-    plt.switch_backend("module://ipympl.backend_nbagg")
-    try:
-        yield
-    finally:
-        plt.close("all")
-        plt.switch_backend(before)
-
-
 class Screen:
-    """What a browser would show: ipympl's frames composed as its front end does ('full' frames
-    replace the picture, 'diff' frames draw their non-transparent pixels over it)."""
+    """What a browser shows: the frames a widget's view receives, composed as its front end does
+    (a whole frame replaces the picture, a diff frame draws its non-transparent pixels over it)."""
 
     def __init__(self, widget):
-        self.canvas = widget.fig.canvas
+        self.widget = widget
         self.image = None
         self.frames = 0
-        self.canvas.send_binary = self._receive
+        widget.view.show_frame = self._receive
 
-    def _receive(self, data):
+    def open(self, ratio: float = 1.0):
+        """The view is on a page (as its front end says when it renders)."""
+        self.widget.view._message(None, {"type": "ready", "ratio": ratio}, [])
+
+    def _receive(self, data, whole):
         frame = decode(bytes(data))
         self.frames += 1
-        if self.canvas._current_image_mode == "full" or self.image is None:
+        if whole or self.image is None:
             self.image = frame.copy()
         else:
             drawn = frame[..., 3] > 0
             self.image[drawn] = frame[drawn]
+
+
+def levels_apart(a, b) -> int:
+    """The largest difference of two RGBA images, in levels of 255."""
+    return int(np.abs(a.astype(int) - b.astype(int)).max()) if a.shape == b.shape else 255
 
 
 def whole(widget) -> np.ndarray:
@@ -70,29 +68,34 @@ def test_png_is_read_back_exactly(h, w, seed):
     assert np.array_equal(decode(_base.png(rgba)), rgba)
 
 
-def test_frames_equal_matplotlibs_own():
-    """The frame encoder shows the pixels matplotlib's web backend sends, full and diff."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.backends.backend_webagg_core import FigureCanvasWebAggCore
-    from matplotlib.figure import Figure
+def test_nothing_is_drawn_before_a_view_is_on_a_page():
+    """Without a browser (pytest, nbval, the site's build) updates draw nothing; the first view
+    ready gets the whole figure, later frames only the changed pixels, and a view opened later
+    (another page) the whole figure again, at its own pixel density."""
+    w = NicholsExplorer()
+    screen = Screen(w)
+    w.gain.value = 2.0
+    assert screen.frames == 0 and w._background is None
+    screen.open()
+    assert screen.frames == 1 and screen.image.shape[:2] == (w.view.size[1], w.view.size[0])
+    w.gain.value = 3.0
+    assert screen.frames == 2 and levels_apart(screen.image, whole(w)) <= 2
+    screen.open(ratio=2.0)
+    assert screen.frames == 3 and screen.image.shape[:2] == (2 * w.view.size[1], 2 * w.view.size[0])
+    assert levels_apart(screen.image, whole(w)) <= 2
 
-    fig = Figure(figsize=(3, 2))
-    canvas = FigureCanvasWebAggCore(fig)
-    ax = fig.subplots()
-    line, = ax.plot([0, 1], [0, 1])
-    mine = []
-    for step in range(3):
-        line.set_ydata([0, step])
-        FigureCanvasAgg.draw(canvas)          # the render alone (no web socket to send to)
-        canvas._png_is_old = True
-        state = (canvas._png_is_old, canvas._force_full, canvas._last_buff.copy())
-        theirs = FigureCanvasWebAggCore.get_diff_image(canvas)
-        mode = canvas._current_image_mode
-        canvas._png_is_old, canvas._force_full, canvas._last_buff = state
-        mine.append((decode(_base._diff_image(canvas)), decode(theirs), mode, canvas._current_image_mode))
-    for ours, theirs, m1, m2 in mine:
-        assert m1 == m2 and np.array_equal(ours, theirs)
-    assert [m for *_, m in mine] == ["full", "diff", "diff"]
+
+def test_a_press_on_the_view_is_a_matplotlib_press_where_it_was():
+    """The PID explorer moves its point where the plane is clicked: a press at CSS pixels (x, y) of
+    the view reaches matplotlib at the same place in the figure, at any pixel density."""
+    for ratio in (1.0, 2.0):
+        w = PIDExplorer()
+        Screen(w).open(ratio)
+        ax = w.ax_plane
+        kp, ki = np.sqrt(ax.get_xlim()[0] * ax.get_xlim()[1]), np.sqrt(ax.get_ylim()[0] * ax.get_ylim()[1])
+        x, y = ax.transData.transform((kp, ki))
+        w.view.press(x / ratio, (w.fig.bbox.height - y) / ratio)
+        assert w.kp.value == pytest.approx(kp, rel=0.02) and w.ki.value == pytest.approx(ki, rel=0.02)
 
 
 @pytest.mark.parametrize("make, drive", [
@@ -106,13 +109,13 @@ def test_frames_equal_matplotlibs_own():
     (PrefilterDesigner, lambda w, k: setattr(w.wn, "value", [2.0, 5.0, 3.0, 8.0][k])),
     (LPShaper, lambda w, k: setattr(w.centre, "value", w.centre.value + [5.0, -10.0, 5.0, 2.0][k])),
 ])
-def test_blitted_frames_show_what_a_full_draw_shows(ipympl, make, drive):
+def test_blitted_frames_show_what_a_full_draw_shows(make, drive):
     """After each change the browser's picture (the frames composed) is the figure drawn whole:
     pixel for pixel. Blitting leaves nothing stale (limits, titles or artists that changed force a
     full draw) and stacks the artists as a whole draw does (legends and markers over curves)."""
     w = make()
     screen = Screen(w)
-    w.fig.canvas.draw()                 # the browser's first draw
+    screen.open()                       # the browser's first draw
     assert w._background is not None and screen.frames == 1
     for k in range(4):
         n = screen.frames
@@ -137,12 +140,12 @@ def test_blitted_frames_show_what_a_full_draw_shows(ipympl, make, drive):
     (TemplateExplorer, lambda w: w.frequency), (BoundExplorer, lambda w: w.phase), (PIDExplorer, lambda w: w.kp),
     (PrefilterDesigner, lambda w: w.wn),
 ])
-def test_a_drag_redraws_only_what_changes(ipympl, make, control):
+def test_a_drag_redraws_only_what_changes(make, control):
     """Small moves of the control a student drags redraw the changing artists alone: no full draw
     (a whole figure takes several times longer), except where an axis limit moves on to its next
     nice step (at most 1 of 10 moves); the unchanging text above them is laid over as an image."""
     w = make()
-    w.fig.canvas.draw()
+    Screen(w).open()
     full = []
     draw = w.fig.canvas.draw
     w.fig.canvas.draw = lambda *a, **k: (full.append(1), draw(*a, **k))[1]
@@ -154,7 +157,7 @@ def test_a_drag_redraws_only_what_changes(ipympl, make, control):
     assert any(w._images.values()), "no unchanging text kept as an image"
 
 
-def test_updates_from_the_browser_are_coalesced(ipympl):
+def test_updates_from_the_browser_are_coalesced():
     """A burst of values from the browser within FRAME_PERIOD: the first updates at once, the rest
     in one update FRAME_PERIOD later, which shows the last value; values set by code update at once."""
     w = NicholsExplorer()
@@ -182,13 +185,13 @@ def test_updates_from_the_browser_are_coalesced(ipympl):
     assert calls == [1.5]
 
 
-def test_a_slow_widget_previews_a_drag_and_updates_when_it_rests(ipympl):
+def test_a_slow_widget_previews_a_drag_and_updates_when_it_rests():
     """The LP shaper (an LP per update): values from the browser move the requested window at once,
     with no LP solved; one update (one LP) runs when the drag has rested ``settle`` seconds, with
     the last value; its readout then no longer says it waits."""
     w = LPShaper()
     screen = Screen(w)
-    w.fig.canvas.draw()
+    screen.open()
     solves = []
     solve = w._solve
     w._solve = lambda: (solves.append(w.centre.value), solve())[1]

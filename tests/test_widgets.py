@@ -1,5 +1,4 @@
 """Widget callback logic, driven by setting control values in plain pytest (no browser)."""
-import json
 
 import numpy as np
 import pytest
@@ -87,36 +86,13 @@ def test_lecture_setup_enlarges_figures_and_text():
     assert "qftedu-title" in qftedu.LECTURE_CSS    # the demo's heading replaces the widget's title
 
 
-def test_an_ipympl_figure_is_opened_with_its_size():
-    """The state a widget's ipympl canvas sends when it opens already holds the figure's size in
-    pixels (as matplotlib computes it), not ipympl's (0, 0); other figures keep ipympl's default.
-    In a subprocess, so that this session's backend stays as it is."""
-    import subprocess
-    import sys
-
-    code = """
-import json, numpy as np, matplotlib
-matplotlib.use("module://ipympl.backend_nbagg")
-import matplotlib.pyplot as plt
-from ipympl.backend_nbagg import Canvas
-opened = []
-open_ = Canvas.open
-def record(self):
-    opened.append(list(self.get_state()["_size"]))
-    return open_(self)
-Canvas.open = record
-from qftedu.widgets import NicholsExplorer
-w = NicholsExplorer()
-with plt.ioff():
-    other = plt.figure()
-print(json.dumps({"opened": opened, "bbox": list(map(float, w.fig.bbox.size)), "other": list(other.canvas._size)}))
-"""
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    result = json.loads(out.stdout.strip().splitlines()[-1])
-    assert len(result["opened"]) == 2
-    np.testing.assert_allclose(result["opened"][0], result["bbox"], rtol=1e-12)
-    assert result["bbox"][0] > 100 and result["bbox"][1] > 100
-    assert result["opened"][1] == [0, 0] and result["other"] == [0, 0]
+def test_a_widget_figure_view_opens_with_the_figure_size():
+    """A widget's view is sized, in CSS pixels, as its figure at the figure's dpi, from its first
+    state (the browser lays the page out before the first frame arrives)."""
+    w = NicholsExplorer()
+    size = w.view.get_state()["size"]
+    np.testing.assert_allclose(size, w.fig.get_size_inches() * w.fig.dpi, atol=0.5)
+    assert min(size) > 300
 
 
 @pytest.mark.property

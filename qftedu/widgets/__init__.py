@@ -1,4 +1,4 @@
-"""The course's kernel widgets (ipywidgets controls + ipympl figures, updated in place)."""
+"""The course's kernel widgets (ipywidgets controls + a matplotlib figure shown by a FigureView, updated in place)."""
 from .bound_explorer import BoundExplorer
 from .loop_shaper import LoopShaper
 from .lp_shaper import LPShaper

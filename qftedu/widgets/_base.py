@@ -1,9 +1,11 @@
 """Common frame of the course's kernel widgets: controls + one matplotlib figure + a readout.
 
 A widget holds its state as attributes, builds its figure once and changes it in ``update()``
-through ``set_data``/``set_offsets`` and ``canvas.draw_idle()``. With the ipympl backend the
-figure's canvas is itself a widget and is placed in :attr:`Widget.ui`; with any other backend
-(plain pytest) the figure still exists and is updated, it is just not shown.
+through ``set_data``/``set_offsets``, then calls :meth:`Widget._redraw`. The figure is a plain
+matplotlib figure rendered by Agg, shown in the browser by a :class:`~._view.FigureView` (placed
+in :attr:`Widget.ui`) to which the kernel sends PNG frames. Before a view is on a page (plain
+pytest, nbval, the static site's build) nothing is drawn: the figure is only updated, and
+``savefig`` draws it whole.
 
 Sliders whose value a widget sets itself (defaults, presets, fits) are continuous (``step=None``):
 a browser snaps a slider's value to min + k·step when it shows it and sends the snapped value
@@ -11,12 +13,10 @@ back, so a value off that grid would change just by being displayed (the browser
 this). Their readouts show the value rounded by ``readout_format``.
 
 Drawing only what changes. A widget names the artists its ``update()`` changes
-(:meth:`Widget._animate`); on an ipympl canvas they are drawn over a cached image of the rest of the
-figure (blitting: the chart, grids and bounds are rendered once, at each full draw), and the frame is
-sent at once, without the browser's round trip that ``draw_idle`` makes. A change of anything else
-(limits, titles, a bound) asks for a full draw (``_redraw(full=True)``). Without ipympl every
-draw is a full one, and the artists are drawn as any other (saved figures and the static site are
-unchanged).
+(:meth:`Widget._animate`); they are drawn over a cached image of the rest of the figure (blitting:
+the chart, grids and bounds are rendered once, at each full draw), the unchanging text above them
+is laid over as an image kept from that draw, and the changed pixels are sent at once as a frame.
+A change of anything else (limits, titles, a bound) asks for a full draw (``_redraw(full=True)``).
 
 Coalescing. A drag sends a slider value per pointer move, faster than a figure can be drawn; each is
 applied to the widget's state at once, but ``update()`` for values from the browser runs at most
@@ -26,13 +26,6 @@ by code (a notebook cell, a test) update at once. A widget whose update takes lo
 (the LP shaper solves an LP) sets :attr:`Widget.settle`: a slider's values from the browser are
 shown at once by its cheap :meth:`Widget.preview`, and ``update()`` runs when the drag has rested
 ``settle`` seconds.
-
-An ipympl canvas is opened with its size in pixels (:func:`_sized_canvas`). ipympl gives a new
-canvas the size (0, 0) and sends the real one only when the browser reports it is ready; the
-browser's handler of that change draws the figure's last image first, and when that image failed
-to load (seen in JupyterLab under load after *Run All*: "drawImage ... in the 'broken' state") it
-throws before the figure is resized, so the figure stays blank. Opened with its size, the figure is
-drawn at that size from the start and the later message changes nothing.
 """
 from __future__ import annotations
 
@@ -40,18 +33,17 @@ import asyncio
 import html
 import itertools
 import struct
-import sys
 import time
 import zlib
-from contextlib import contextmanager
 
 import ipywidgets as widgets
 import matplotlib as mpl
 import matplotlib.legend
 import matplotlib.offsetbox
-import matplotlib.pyplot as plt
 import matplotlib.text
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
 #: Updates from the browser at most this often (s) during a drag: 25 frames a second.
 FRAME_PERIOD = 0.04
@@ -73,26 +65,6 @@ def png(rgba: np.ndarray, level: int = 1) -> bytes:
             + chunk(b"IDAT", zlib.compress(raw.tobytes(), level)) + chunk(b"IEND", b""))
 
 
-def _diff_image(canvas):
-    """matplotlib's ``FigureCanvasWebAggCore.get_diff_image`` (the frame a web canvas sends: the
-    whole image, or only the pixels changed since the last frame, the rest transparent), encoded by
-    :func:`png`. Installed on the ipympl canvases of the widgets."""
-    if not canvas._png_is_old:
-        return None
-    pixels = np.asarray(canvas.get_renderer().buffer_rgba())
-    buff = pixels.view(np.uint32).squeeze(2)
-    if canvas._force_full or buff.shape != canvas._last_buff.shape or (pixels[:, :, 3] != 255).any():
-        canvas.set_image_mode("full")
-        output = buff
-    else:
-        canvas.set_image_mode("diff")
-        output = np.where(buff != canvas._last_buff, buff, 0)
-    canvas._last_buff = buff.copy()
-    canvas._force_full = False
-    canvas._png_is_old = False
-    return png(output.view(dtype=np.uint8).reshape((*output.shape, 4)))
-
-
 def nice_ceil(x: float) -> float:
     """The smallest of 1, 1.5, 2, 3, 5, 7.5 × 10ⁿ at or above x > 0: axis limits that move in
     steps, so that a drag redraws only the changing artists most of the time (see Widget)."""
@@ -110,6 +82,7 @@ def nice_limits(lo: float, hi: float, pad: float = 0.15, min_span: float = 0.0):
     return float(np.floor((lo - pad * span) / q) * q), float(np.ceil((hi + pad * span) / q) * q)
 
 from . import _layout
+from ._view import FigureView
 
 
 def set_limits(ax, xlim=None, ylim=None):
@@ -166,25 +139,6 @@ def _lay_over(renderer, row, col, image):
     dst[:, :, 3] = np.rint(255.0 * out_a[:, :, 0]).astype(np.uint8)
 
 
-@contextmanager
-def _sized_canvas(figsize):
-    """Within this context, an ipympl canvas is created with the size of a ``figsize`` (inches)
-    figure at ``figure.dpi``, in CSS pixels, instead of (0, 0). Does nothing unless the ipympl
-    backend is loaded (importing it would select it)."""
-    backend = sys.modules.get("ipympl.backend_nbagg")
-    if backend is None:
-        yield
-        return
-    trait = backend.Canvas.class_traits()["_size"]
-    before = trait.default_value
-    dpi = mpl.rcParams["figure.dpi"]
-    trait.default_value = (figsize[0] * dpi, figsize[1] * dpi)
-    try:
-        yield
-    finally:
-        trait.default_value = before
-
-
 class Widget:
     """Base class: subclasses build ``self.controls`` and the axes, then call ``self._finish()``."""
 
@@ -194,30 +148,34 @@ class Widget:
     settle = None
 
     def _figure(self, figsize, mosaic):
-        """A figure with axes laid out by ``plt.subplot_mosaic(mosaic)``; returns the axes dict.
+        """A figure (``figsize`` in inches, at ``figure.dpi``) with axes laid out by
+        ``subplot_mosaic(mosaic)``, and the view that shows it; returns the axes dict.
 
         9.6 inches wide at most, so the figure fits a notebook cell on a laptop screen."""
-        with plt.ioff(), _sized_canvas(figsize):
-            fig, axes = plt.subplot_mosaic(mosaic, figsize=figsize)
-        canvas = fig.canvas
+        fig = Figure(figsize=figsize)
+        FigureCanvasAgg(fig)
+        axes = fig.subplot_mosaic(mosaic)
         self._dynamic, self._layer, self._background, self._static = [], [], None, None
-        self._segments, self._images = [], {}
+        self._segments, self._images, self._last_frame = [], {}, None
         self._last_update, self._timer = -1e9, None
-        if isinstance(canvas, widgets.DOMWidget):
-            canvas.header_visible = False
-            canvas.toolbar_position = "left"
-            canvas.resizable = False
-            canvas.mpl_connect("draw_event", self._on_full_draw)
-            # the widget says when to draw (_redraw), not pyplot's draw_idle on every change
-            fig.stale_callback = None
-            if hasattr(canvas, "get_diff_image") and hasattr(canvas, "_last_buff"):
-                canvas.get_diff_image = lambda: _diff_image(canvas)
+        self._dpi = fig.dpi
+        fig.canvas.mpl_connect("draw_event", self._on_full_draw)
         self.fig = fig
+        self.view = FigureView(fig)
+        self.view.on_ready(self._view_ready)
         return axes
 
     @property
     def _blits(self) -> bool:
-        return isinstance(self.fig.canvas, widgets.DOMWidget)
+        """Whether a view is on a page (then every change is drawn and sent)."""
+        return self.view.ratio is not None
+
+    def _view_ready(self, ratio: float):
+        """A view is on a page: the figure at its screen's pixel density, drawn whole and sent."""
+        if self.fig.dpi != self._dpi * ratio:
+            self.fig.set_dpi(self._dpi * ratio)
+        self._last_frame = None
+        self._redraw(full=True)
 
     def _animate(self, *artists):
         """Name artists that :meth:`update` changes: on an ipympl canvas they are drawn over a
@@ -301,8 +259,7 @@ class Widget:
         self.readout = _layout.Readout().add_class("qftedu-readout")
         parts = [widgets.HTML(f"<b>{self.title}</b>").add_class("qftedu-title")] if self.title else []
         parts += [widgets.HBox(controls, layout=_layout.row()).add_class("qftedu-controls"), self.readout]
-        if isinstance(self.fig.canvas, widgets.DOMWidget):
-            parts.append(self.fig.canvas)
+        parts.append(self.view)
         self.ui = widgets.VBox(parts).add_class("qftedu-widget")
         for c in controls if watch is None else watch:
             if hasattr(c, "value"):
@@ -367,16 +324,26 @@ class Widget:
     def _redraw(self, full: bool = False):
         """Show the figure's changes: the changing artists over the cached background (blitting),
         or, when ``full`` or anything else changed (:meth:`_static_state`), the whole figure; in
-        both cases the frame is sent at once. Before the browser drew the figure once, and without
-        ipympl, a full draw when the canvas is next idle."""
+        both cases the frame is sent at once. Nothing is drawn before a view is on a page."""
+        if not self._blits:
+            return
         canvas = self.fig.canvas
-        if not self._blits or self._background is None or not self._dynamic:
-            canvas.draw_idle()
-        elif full or self.fig.stale or self._static_state() != self._static:
+        if full or self._background is None or self.fig.stale or self._static_state() != self._static:
             # (a change of an artist outside the layer marks the figure stale; animated ones do not)
             self._restack()        # (artists may have come or gone)
-            canvas.draw()          # renders, keeps the new background (_on_full_draw) and sends
+            canvas.draw()          # renders, and keeps the new background (_on_full_draw)
         else:
             canvas.restore_region(self._background)
             self._draw_layer()
-            canvas.blit(self.fig.bbox)
+        self._send_frame()
+
+    def _send_frame(self):
+        """Send the view the pixels changed since the last frame (the rest transparent), or the whole
+        image when there is no last frame, its size changed or it has transparent pixels."""
+        pixels = np.asarray(self.fig.canvas.buffer_rgba())
+        buff = pixels.view(np.uint32)[:, :, 0]
+        last = self._last_frame
+        whole = last is None or last.shape != buff.shape or bool((pixels[:, :, 3] != 255).any())
+        out = buff if whole else np.where(buff != last, buff, 0)
+        self._last_frame = buff.copy()
+        self.view.show_frame(png(np.ascontiguousarray(out).view(np.uint8).reshape((*out.shape, 4))), whole)

@@ -22,14 +22,10 @@ FRAME_CLOCK = """
     document.addEventListener(type, () => q.pointer.push(performance.now()), true);
   const draw = CanvasRenderingContext2D.prototype.drawImage;
   CanvasRenderingContext2D.prototype.drawImage = function (src, ...rest) {
-    // ipympl draws each image it receives onto an offscreen canvas, then that onto the figure's
-    if (this.canvas.isConnected && this.canvas.closest('.jupyter-matplotlib-figure')) stamp();
+    // a widget's view draws each frame it receives onto its canvas
+    if (this.canvas.isConnected && this.canvas.closest('.qftedu-figure')) stamp();
     return draw.call(this, src, ...rest);
   };
-  // widgets.Image figures: an <img> inside a widget whose source changed has loaded
-  document.addEventListener('load', (e) => {
-    if (e.target instanceof HTMLImageElement && e.target.closest('.qftedu-figure')) stamp();
-  }, true);
 })();
 """
 

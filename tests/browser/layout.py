@@ -87,9 +87,9 @@ _JS = r"""
     }
     out.controls.push(c);
   }
-  for (const fig of document.querySelectorAll('.jupyter-matplotlib-figure')) {
+  for (const fig of document.querySelectorAll('.jupyter-matplotlib-figure, .qftedu-figure')) {
     if (!shown(fig)) continue;
-    const cv = fig.querySelector('.jupyter-matplotlib-canvas-div canvas');
+    const cv = fig.querySelector('canvas');
     out.figures.push({box: box(fig), canvas: cv ? box(cv) : null});
   }
   out.scrolled = [];

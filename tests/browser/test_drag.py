@@ -28,7 +28,7 @@ def shaper(voila, page):
     page.add_init_script(drag.FRAME_CLOCK)
     page.goto(f"{voila}/voila/render/05-loop-shaper.ipynb", timeout=180_000)
     page.locator(".qftedu-readout").first.wait_for(timeout=180_000)
-    figure = page.locator(".jupyter-matplotlib-figure").first
+    figure = page.locator(".qftedu-figure").first
     settled(figure, 60)
     return page, figure
 

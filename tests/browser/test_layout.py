@@ -50,7 +50,7 @@ STEPS = {
 
 
 def _check(page, shot):
-    settled(page.locator(".jupyter-matplotlib-figure").first, 60)
+    settled(page.locator(".qftedu-figure").first, 60)
     m = _steady(page)
     page.screenshot(path=shot)
     found = layout.problems(m)

@@ -47,7 +47,7 @@ def png(figure) -> np.ndarray:
     or beside it (a toolbar shown under the mouse, a notification) does not count."""
     import matplotlib.image
 
-    url = figure.locator(".jupyter-matplotlib-canvas-div canvas").first.evaluate("c => c.toDataURL('image/png')")
+    url = figure.locator("canvas").first.evaluate("c => c.toDataURL('image/png')")
     if url == "data:,":                             # a canvas of no size yet: nothing drawn
         return np.ones((0, 0, 3))
     rgba = matplotlib.image.imread(io.BytesIO(base64.b64decode(url.split(",", 1)[1])), format="png")
@@ -166,7 +166,7 @@ def drive(page, scope, local, action, shot, timeout: float = 30.0):
     ``<shot>-failed.png`` when a check fails."""
     try:
         readout = scope.locator(".qftedu-readout").first
-        figure = scope.locator(".jupyter-matplotlib-figure").first
+        figure = scope.locator(".qftedu-figure").first
         figure.wait_for()
         wait_readout(readout, text(local.readout.value), timeout, "the first readout")
         scope.scroll_into_view_if_needed()
