@@ -31,7 +31,10 @@ join the bound, and the gaps are asked again; a gap is *confirmed* when a round 
 by more than EDGE_TOL_DB. For tracking, a gap is confirmed when it held still at two complete levels
 running (each edge then gives up as much as it last moved, to be safe). Any other gap is closed
 (forbidden, conservative) and listed in the result's ``gap_check.unconfirmed`` (with a
-:class:`GapWarning` if asked). The bound constructors of :mod:`qftedu.bounds` call it on their
+:class:`GapWarning` if asked). A gap narrower than MIN_GAP_DB left by the refinement is closed
+(forbidden) and listed in ``gap_check.narrow``: no loop can be placed in it reliably, and a comb of
+such slivers between the near-point intervals of plants that barely forbid a phase (a template
+edge just touching a contour) does not close by sampling. The bound constructors of :mod:`qftedu.bounds` call it on their
 result when given ``confirm_gaps=True`` (otherwise they list the gaps in ``unconfirmed_gaps``);
 without gaps it costs one pass over the bands.
 
@@ -44,7 +47,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["GapWarning", "GapCheck", "gaps_at", "confirm_gaps", "RTOL", "SPACING", "LEVELS", "POINTS"]
+__all__ = ["GapWarning", "GapCheck", "gaps_at", "confirm_gaps", "RTOL", "SPACING", "LEVELS", "POINTS", "MIN_GAP_DB"]
 
 #: A gap is confirmed when neither edge moves by more than this fraction of its width between two
 #: refinement levels.
@@ -70,6 +73,8 @@ PROBES = 3
 ROUNDS = 4
 #: Per-point specs: a gap is confirmed when a polishing round moves neither edge by more than this (dB).
 EDGE_TOL_DB = 1e-6
+#: A refined gap narrower than this (dB) is closed (forbidden) and listed as narrow.
+MIN_GAP_DB = 0.01
 #: Per-point specs: the polishing ranks its starts from the (questions × candidates) table of answers
 #: while it has at most this many cells, and by one sweep through the sorted intervals beyond.
 TABLE_CELLS = 2 ** 16
@@ -85,19 +90,22 @@ class GapCheck:
 
     ``refined``: one entry per refined frequency, a dict with ``w`` (rad/s), ``phases`` (degrees,
     the grid phases that had gaps), ``points`` (plants of the densest template used there) and
-    ``levels`` (refinement levels run). ``closed``, ``kept``, ``unconfirmed``: gaps as tuples
-    (w rad/s, phase degrees, lower edge dB, upper edge dB): closed by the refinement (false gaps,
-    with their sparse-template edges), confirmed (refined edges), and not confirmed within the
-    budget (now forbidden; refined edges of the closed stretch).
+    ``levels`` (refinement levels run). ``closed``, ``kept``, ``unconfirmed``, ``narrow``: gaps as
+    tuples (w rad/s, phase degrees, lower edge dB, upper edge dB): closed by the refinement (false
+    gaps, with their sparse-template edges), confirmed (refined edges), not confirmed within the
+    budget (now forbidden; refined edges of the closed stretch), and narrower than MIN_GAP_DB after
+    refinement (now forbidden).
     """
     refined: list = field(default_factory=list)
     closed: list = field(default_factory=list)
     kept: list = field(default_factory=list)
     unconfirmed: list = field(default_factory=list)
+    narrow: list = field(default_factory=list)
 
     def __repr__(self):
         return (f"GapCheck({len(self.refined)} frequencies refined: {len(self.closed)} false gaps closed, "
-                f"{len(self.kept)} confirmed, {len(self.unconfirmed)} unconfirmed and closed)")
+                f"{len(self.kept)} confirmed, {len(self.unconfirmed)} unconfirmed and closed, "
+                f"{len(self.narrow)} narrower than {MIN_GAP_DB:g} dB closed)")
 
 
 def _row_gaps(lo, hi):
@@ -107,6 +115,17 @@ def _row_gaps(lo, hi):
     with np.errstate(invalid="ignore"):
         r, j = np.nonzero(np.isfinite(lower) & np.isfinite(upper) & (upper > lower))
     return r, lower[r, j], upper[r, j]
+
+
+def _close_narrow(lo, hi, check, w, phase):
+    """One row's bands (1-D, dB) with its gaps narrower than MIN_GAP_DB closed, each listed in
+    ``check.narrow`` (at frequency ``w`` rad/s, ``phase`` degrees)."""
+    _, a, b = _row_gaps(lo[None, :], hi[None, :])
+    thin = b - a < MIN_GAP_DB
+    if not thin.any():
+        return lo, hi
+    check.narrow.extend((float(w), float(phase), float(x), float(y)) for x, y in zip(a[thin], b[thin]))
+    return _merged(lo, hi, a[thin], b[thin])
 
 
 def _merged(lo, hi, more_lo, more_hi):
@@ -778,9 +797,12 @@ def _refine_frequency(bs, tpl, i, r, samples, levels, rtol, options, check):
         if family is not None:   # the rows done with sampling: polished, all together
             ks = np.flatnonzero(~moving)
             polished, fx, sure = _polish(family, ph[active[ks]], [
-                (lo[k][~np.isnan(lo[k])], hi[k][~np.isnan(hi[k])]) for k in ks], np.vstack(cand))
+                _close_narrow(lo[k][~np.isnan(lo[k])], hi[k][~np.isnan(hi[k])], check, w, ph[active[k]])
+                for k in ks], np.vstack(cand))
             found.append(fx)
             for k, (s, e), ok_k in zip(ks, polished, sure):
+                # (the plants a polishing finds in a false gap may leave a dust of slivers there)
+                s, e = _close_narrow(s, e, check, w, ph[active[k]])
                 _, ga, gb = _row_gaps(s[None, :], e[None, :])
                 if not ok_k:   # closed, to be safe
                     s, e = _merged(s, e, ga, gb)
@@ -797,10 +819,14 @@ def _refine_frequency(bs, tpl, i, r, samples, levels, rtol, options, check):
             # (the sampling error left is about that or less); an unconfirmed one is closed
             a = np.r_[cur[1][bad], cur[1][good], cur[2][good] - move[good, 1]]
             b = np.r_[cur[2][bad], cur[1][good] + move[good, 0], cur[2][good]]
-            s, e = _merged(lo[k], hi[k], a, b)
+            s, e = _close_narrow(*_merged(lo[k], hi[k], a, b), check, w, ph[active[k]])
             kept = _row_gaps(s[None, :], e[None, :])
             check.kept.extend((w, float(ph[active[k]]), float(a), float(b)) for a, b in zip(kept[1], kept[2]))
-            check.unconfirmed.extend((w, float(ph[active[k]]), float(a), float(b)) for a, b in zip(cur[1][bad], cur[2][bad]))
+            thin = cur[2][bad] - cur[1][bad] < MIN_GAP_DB
+            check.narrow.extend(
+                (w, float(ph[active[k]]), float(a), float(b)) for a, b in zip(cur[1][bad][thin], cur[2][bad][thin]))
+            check.unconfirmed.extend((w, float(ph[active[k]]), float(a), float(b))
+                                     for a, b in zip(cur[1][bad][~thin], cur[2][bad][~thin]))
             out_lo[active[k]], out_hi[active[k]] = s, e
         if not moving.any():
             break
