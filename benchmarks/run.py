@@ -76,7 +76,7 @@ def loopshaper_frame_ms():
     from qftedu.widgets import LoopShaper
 
     ls = LoopShaper()
-    ls.view.show_frame = lambda png, whole: None
+    ls.view.show_frame = lambda *frame: None
     ls.view._message(None, {"type": "ready", "ratio": 1.0}, [])
     k = ls.sliders[0][0]
     values = iter(k.value * (1 + 0.002 * np.sin(np.arange(1000))))

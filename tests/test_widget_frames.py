@@ -27,7 +27,8 @@ def decode(data: bytes) -> np.ndarray:
 
 class Screen:
     """What a browser shows: the frames a widget's view receives, composed as its front end does
-    (a whole frame replaces the picture, a diff frame draws its non-transparent pixels over it)."""
+    (a whole frame replaces the picture, a diff frame draws its non-transparent pixels over it, at
+    its place)."""
 
     def __init__(self, widget):
         self.widget = widget
@@ -39,14 +40,18 @@ class Screen:
         """The view is on a page (as its front end says when it renders)."""
         self.widget.view._message(None, {"type": "ready", "ratio": ratio}, [])
 
-    def _receive(self, data, whole):
+    def _receive(self, data, whole, x=0, y=0):
         frame = decode(bytes(data))
         self.frames += 1
         if whole or self.image is None:
+            assert whole and x == y == 0
             self.image = frame.copy()
         else:
+            h, w = frame.shape[:2]
+            assert 0 <= y and y + h <= self.image.shape[0] and 0 <= x and x + w <= self.image.shape[1]
+            place = self.image[y:y + h, x:x + w]
             drawn = frame[..., 3] > 0
-            self.image[drawn] = frame[drawn]
+            place[drawn] = frame[drawn]
 
 
 def levels_apart(a, b) -> int:

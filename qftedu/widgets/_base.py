@@ -105,9 +105,9 @@ _SLOW = (mpl.text.Text, mpl.legend.Legend, mpl.offsetbox.OffsetBox)
 
 
 def _image_of(artists, renderer):
-    """The artists drawn alone on a transparent canvas the size of ``renderer``'s: (row, column,
-    RGBA pixels) of the smallest rectangle holding what they drew (rows from the top), or None if
-    they drew nothing."""
+    """The artists drawn alone on a transparent canvas the size of ``renderer``'s, as the pixels
+    they cover: (flat indices into the (rows × columns) image, their RGB (float32, (n, 3)), their
+    opacity (float32 in [0, 1], (n, 1))), or None if they drew nothing."""
     from matplotlib.backends.backend_agg import RendererAgg
 
     if not artists:
@@ -115,28 +115,26 @@ def _image_of(artists, renderer):
     alone = RendererAgg(int(renderer.width), int(renderer.height), renderer.dpi)
     for a in artists:
         a.draw(alone)
-    pixels = np.asarray(alone.buffer_rgba())
-    rows, cols = np.nonzero(pixels[:, :, 3].any(axis=1)), np.nonzero(pixels[:, :, 3].any(axis=0))
-    if not rows[0].size:
+    pixels = np.asarray(alone.buffer_rgba()).reshape(-1, 4)
+    covered = np.flatnonzero(pixels[:, 3])
+    if not covered.size:
         return None
-    r0, r1, c0, c1 = rows[0][0], rows[0][-1] + 1, cols[0][0], cols[0][-1] + 1
-    return int(r0), int(c0), pixels[r0:r1, c0:c1].copy()
+    src = pixels[covered].astype(np.float32)
+    return covered, src[:, :3], src[:, 3:] / 255.0
 
 
-def _lay_over(renderer, row, col, image):
-    """Lay an RGBA image (straight alpha, as Agg keeps it) over the renderer's pixels from (row, col)
-    (rows from the top): the "over" operator, as drawing its artists there would blend them (to
+def _lay_over(renderer, covered, rgb, alpha):
+    """Lay an image of artists (:func:`_image_of`: straight alpha, as Agg keeps it) over the
+    renderer's pixels: the "over" operator, as drawing the artists there would blend them (to
     within one level of rounding at partly covered pixels)."""
-    buf = np.asarray(renderer.buffer_rgba())
-    h, w = image.shape[:2]
-    dst = buf[row:row + h, col:col + w]
-    src = image.astype(np.float32)
-    a = src[:, :, 3:] / 255.0
-    da = dst[:, :, 3:].astype(np.float32) / 255.0
-    out_a = a + da * (1.0 - a)
-    rgb = (src[:, :, :3] * a + dst[:, :, :3] * (da * (1.0 - a))) / np.maximum(out_a, 1e-12)
-    dst[:, :, :3] = np.rint(rgb).astype(np.uint8)
-    dst[:, :, 3] = np.rint(255.0 * out_a[:, :, 0]).astype(np.uint8)
+    buf = np.asarray(renderer.buffer_rgba()).reshape(-1, 4)
+    dst = buf[covered].astype(np.float32)
+    da = dst[:, 3:] / 255.0
+    out_a = alpha + da * (1.0 - alpha)
+    out = np.empty_like(dst)
+    out[:, :3] = (rgb * alpha + dst[:, :3] * (da * (1.0 - alpha))) / np.maximum(out_a, 1e-12)
+    out[:, 3:] = 255.0 * out_a
+    buf[covered] = np.rint(out).astype(np.uint8)
 
 
 class Widget:
@@ -338,12 +336,24 @@ class Widget:
         self._send_frame()
 
     def _send_frame(self):
-        """Send the view the pixels changed since the last frame (the rest transparent), or the whole
-        image when there is no last frame, its size changed or it has transparent pixels."""
+        """Send the view the pixels changed since the last frame: the smallest rectangle holding
+        them, its unchanged pixels transparent, drawn at its place over what the view shows; or the
+        whole image when there is no last frame, its size changed or it has transparent pixels.
+        Nothing when no pixel changed."""
         pixels = np.asarray(self.fig.canvas.buffer_rgba())
         buff = pixels.view(np.uint32)[:, :, 0]
         last = self._last_frame
         whole = last is None or last.shape != buff.shape or bool((pixels[:, :, 3] != 255).any())
-        out = buff if whole else np.where(buff != last, buff, 0)
+        if whole:
+            out, row, col = buff, 0, 0
+        else:
+            changed = buff != last
+            rows, cols = np.flatnonzero(changed.any(axis=1)), np.flatnonzero(changed.any(axis=0))
+            if not rows.size:
+                return
+            row, col = int(rows[0]), int(cols[0])
+            box = (slice(row, rows[-1] + 1), slice(col, cols[-1] + 1))
+            out = np.where(changed[box], buff[box], 0)
         self._last_frame = buff.copy()
-        self.view.show_frame(png(np.ascontiguousarray(out).view(np.uint8).reshape((*out.shape, 4))), whole)
+        frame = png(np.ascontiguousarray(out).view(np.uint8).reshape((*out.shape, 4)))
+        self.view.show_frame(frame, whole, col, row)

@@ -2,8 +2,8 @@
 draws (an anywidget, so it needs no JupyterLab extension of its own).
 
 The kernel renders the figure with matplotlib's Agg and sends PNG frames as binary buffers of
-custom messages: a whole frame, or the pixels changed since the last frame (the rest transparent),
-which the view draws over what it shows. The browser decodes each frame off its main thread
+custom messages: a whole frame, or the smallest rectangle holding the pixels changed since the last
+frame (the rest transparent), which the view draws at its place over what it shows. The browser decodes each frame off its main thread
 (``createImageBitmap``) and draws frames in the order they came. The view sends ``ready`` (with
 the screen's device-pixel ratio) when it is on the page; the kernel then draws the figure whole
 and sends it, so a view opened late (a second view, a reloaded page) shows the present figure.
@@ -42,12 +42,11 @@ function render({ model, el }) {
     const data = buffers[0];
     const blob = new Blob([data.buffer ? data : new Uint8Array(data)], { type: 'image/png' });
     drawn = drawn.then(() => createImageBitmap(blob)).then((image) => {
-      if (msg.whole || canvas.width !== image.width || canvas.height !== image.height) {
-        canvas.width = image.width;
+      if (msg.whole) {
+        canvas.width = image.width;       // (also clears it)
         canvas.height = image.height;
       }
-      if (msg.whole) context.clearRect(0, 0, canvas.width, canvas.height);
-      context.drawImage(image, 0, 0);
+      context.drawImage(image, msg.x || 0, msg.y || 0);
       image.close();
     }).catch((err) => console.error('qftedu figure frame', err));
   };
@@ -112,6 +111,7 @@ class FigureView(anywidget.AnyWidget):
         MouseEvent("button_press_event", self.figure.canvas, x * scale, self.figure.bbox.height - y * scale,
                    button=int(button) + 1)._process()
 
-    def show_frame(self, png: bytes, whole: bool):
-        """Send a PNG frame: ``whole``, or the changed pixels over the last frame."""
-        self.send({"type": "frame", "whole": bool(whole)}, buffers=[png])
+    def show_frame(self, png: bytes, whole: bool, x: int = 0, y: int = 0):
+        """Send a PNG frame: ``whole``, or changed pixels (the rest transparent) to draw over the
+        last frame with their top left at (x, y) pixels of the figure's image."""
+        self.send({"type": "frame", "whole": bool(whole), "x": int(x), "y": int(y)}, buffers=[png])
