@@ -109,7 +109,8 @@ def widget_drag_ms():
 @bench("widget_redraws_per_s", "1/s", ">= 20 (continuous drag; the slowest widget)")
 def widget_redraws_per_s():
     """Frames a second a figure shows during a continuous 3-second drag, for the slowest widget whose
-    slider updates during a drag (the LP shaper's updates on release: it solves an LP each time)."""
+    slider updates during a drag (every course widget's does; the LP shaper's frames during a drag
+    show the requested window, its LP solved when the drag rests)."""
     return min(r["redraws_per_s"] for r in _widget_speed().values() if r.get("continuous", True))
 
 

@@ -34,8 +34,9 @@ WIDGETS = {
 
 def continuous(name: str) -> bool:
     """Whether the dragged slider of widget ``name`` updates during a drag (``continuous_update``),
-    read from the same widget built here: a slider that updates on release alone (the LP shaper's,
-    whose every update solves an LP) has no frames to count while it moves."""
+    read from the same widget built here: a slider that updates on release alone has no frames to
+    count while it moves. (The LP shaper's frames during a drag are its preview, the requested
+    window; its LP is solved when the drag rests, and its catch-up time includes that solve.)"""
     import ipywidgets
     import matplotlib
 
