@@ -6,7 +6,9 @@ Per widget: the median latency of 20 small drags back and forth (the widget left
 between), and the frames a second during a 3-second continuous drag (one pointer move per 60 Hz
 frame), with the time the figure takes after the release to show its last frame.
 
-Usage: python benchmarks/widget_latency.py [WIDGET ...]   (prints a table; run.py uses measure())
+Usage: python benchmarks/widget_latency.py [--lecture] [WIDGET ...]   (prints a table; run.py uses
+measure()). ``--lecture``: the widgets laid out for a 1920 × 1080 projector (``qftedu.setup(lecture=True)``,
+as the demos are), in a 1920 × 1080 window.
 """
 from __future__ import annotations
 
@@ -50,22 +52,24 @@ def continuous(name: str) -> bool:
     raise LookupError(f"{name}: no slider labelled {label!r}")
 
 
-def _notebooks(folder: Path, names):
+def _notebooks(folder: Path, names, lecture: bool = False):
     import nbformat
 
     files = {}
     for k, name in enumerate(names):
         nb = nbformat.v4.new_notebook()
-        nb.cells = [nbformat.v4.new_code_cell(f"import qftedu\nqftedu.setup()\n{WIDGETS[name][0]}\ndemo.show()")]
+        nb.cells = [nbformat.v4.new_code_cell(
+            f"import qftedu\nqftedu.setup(lecture={lecture})\n{WIDGETS[name][0]}\ndemo.show()")]
         nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
         files[name] = f"w{k}.ipynb"
         nbformat.write(nb, folder / files[name])
     return files
 
 
-def measure(names=None, drags: int = 20, seconds: float = 3.0) -> dict:
+def measure(names=None, drags: int = 20, seconds: float = 3.0, lecture: bool = False) -> dict:
     """{widget: {"drag_ms": median latency, "drag_max_ms", "missed", "redraws_per_s", "catch_up_s",
-    "first_figure_s"}} for the widgets ``names`` (default: all of :data:`WIDGETS`)."""
+    "first_figure_s"}} for the widgets ``names`` (default: all of :data:`WIDGETS`), in a notebook's
+    layout or (``lecture``) a projector's."""
     sys.path.insert(0, str(ROOT))
     from playwright.sync_api import sync_playwright
 
@@ -76,7 +80,7 @@ def measure(names=None, drags: int = 20, seconds: float = 3.0) -> dict:
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        files = _notebooks(folder, names)
+        files = _notebooks(folder, names, lecture)
         port = servers.free_port()
         proc = servers.start([str(servers.BIN / "voila"), str(folder), "--no-browser", f"--port={port}",
                               "--Voila.ip=127.0.0.1"], f"http://127.0.0.1:{port}/", folder / "voila.log")
@@ -84,7 +88,8 @@ def measure(names=None, drags: int = 20, seconds: float = 3.0) -> dict:
             with sync_playwright() as p:
                 browser = p.chromium.launch(executable_path=servers.CHROMIUM, args=servers.CHROMIUM_FLAGS)
                 for name in names:
-                    page = browser.new_page(viewport={"width": 1600, "height": 1200})
+                    page = browser.new_page(viewport={"width": 1920, "height": 1080} if lecture
+                                            else {"width": 1600, "height": 1200})
                     page.add_init_script(drag.FRAME_CLOCK)
                     t0 = time.monotonic()
                     page.goto(f"http://127.0.0.1:{port}/voila/render/{files[name]}", timeout=180_000)
@@ -116,5 +121,6 @@ def table(results: dict) -> str:
 
 
 if __name__ == "__main__":
-    picked = [n for n in WIDGETS if any(a.lower() in n.lower() for a in sys.argv[1:])] or None
-    print(table(measure(picked)))
+    args = [a for a in sys.argv[1:] if a != "--lecture"]
+    picked = [n for n in WIDGETS if any(a.lower() in n.lower() for a in args)] or None
+    print(table(measure(picked, lecture="--lecture" in sys.argv[1:])))
