@@ -7,13 +7,15 @@ numpy evaluations).
 """
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import nbformat
+import numpy as np
 import pytest
 
 from .actions import ACTIONS
-from .widget_page import drive
+from .widget_page import drive, page_text, settled, wait_for
 
 ROOT = Path(__file__).resolve().parents[2]
 DEMOS = sorted(p.stem for p in (ROOT / "demos").glob("*.ipynb"))
@@ -56,3 +58,28 @@ def test_demo_in_voila(name, voila, page, shots):
     page.goto(f"{voila}/voila/render/{name}.ipynb", timeout=180_000)
     page.locator(".qftedu-readout").first.wait_for(timeout=180_000)
     drive(page, page.locator("body"), local_demo(name), ACTIONS[name], shots / f"demo-{name}")
+
+
+def test_a_click_in_the_pid_plane_moves_its_point(voila, page, shots):
+    """The figure's view passes a pointer press to the kernel where it was pressed: a click on the
+    PID explorer's (k_p, k_i) plane moves the controller there (the readout's k_p and k_i, against
+    the plane's own axes in the same widget built here)."""
+    local = local_demo("06-pid-explorer")
+    ax = local.ax_plane
+    kp, ki = (float(np.sqrt(lim[0] * lim[1])) for lim in (ax.get_xlim(), ax.get_ylim()))   # the middle (log axes)
+    x, y = ax.transData.transform((kp, ki))
+    scale = local.view.size[0] / local.fig.bbox.width                                      # figure pixels -> CSS
+    page.goto(f"{voila}/voila/render/06-pid-explorer.ipynb", timeout=180_000)
+    readout = page.locator(".qftedu-readout").first
+    readout.wait_for(timeout=180_000)
+    figure = page.locator(".qftedu-figure").first
+    settled(figure, 60)
+    box = figure.locator("canvas").first.bounding_box()
+    page.mouse.click(box["x"] + x * scale, box["y"] + (local.fig.bbox.height - y) * scale)
+
+    def moved():
+        m = re.search(r"k_p=([\d.e+-]+),k_i=([\d.e+-]+)", page_text(readout))
+        return m and abs(float(m.group(1)) / kp - 1) < 0.03 and abs(float(m.group(2)) / ki - 1) < 0.03
+
+    wait_for(moved, 30, f"the readout to show k_p ≈ {kp:.4g}, k_i ≈ {ki:.4g}")
+    page.screenshot(path=shots / "demo-06-pid-explorer-click.png", full_page=True)
