@@ -243,21 +243,28 @@ def test_kept_gaps_of_folded_families_hold(k1, decades, centre, lag_deg, w, a_re
                                            start, step):
     """On random folded families (real gaps, over four decades of frequency) and phase grids,
     every |L0| inside a gap that the refined margin or sensitivity bound keeps meets the spec for
-    a dense brute-force family, 0.01 dB inside its edges; and no gap is left unconfirmed."""
+    a dense brute-force family, 0.01 dB inside its edges; and no gap is left unconfirmed unless it
+    is marginal: the brute-force family's worst |T| (|S|) inside it within 0.01 dB of the spec (a
+    template edge tangent to the contour there, where no sampling decides its edges)."""
     plant = _folded(k1, decades, centre, lag_deg, w, a_rel * w)
     tpl = plant.template([w], method, n=n if method != "random" else 4 * n)
     phases = start + np.arange(0.0, 360.0, step)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", GapWarning)
         b = getattr(bounds, kind)(tpl, spec, phases=phases, confirm_gaps=True)
-    assert not getattr(b, "gap_check", GapCheck()).unconfirmed     # (no gap_check: no gap to confirm)
     P = plant.response([w], _dense(plant, 100, 4000, 30))[0]
     p0 = tpl.nominal_values[0]
+
+    def worst(m, ph):   # the family's largest |T| (margin) or |S| (sensitivity) at L0 = (ph, m)
+        L = _L0(m, ph) * P / p0
+        return (np.abs(L / (1 + L)) if kind == "margin" else np.abs(1 / (1 + L))).max()
+
+    for _, ph, a, c in getattr(b, "gap_check", GapCheck()).unconfirmed:   # (no gap_check: no gap)
+        excess_db = [20 * np.log10(worst(m, ph) / spec) for m in (a, 0.5 * (a + c), c)]
+        assert max(map(abs, excess_db)) < 0.01, ("unconfirmed", ph, a, c, excess_db)
     for ph, a, c in zip(*gaps_at(b, 0)):
         for m in ([a + 0.01, 0.5 * (a + c), c - 0.01] if c - a > 0.02 else [0.5 * (a + c)]):
-            L = _L0(m, ph) * P / p0
-            T = np.abs(L / (1 + L)) if kind == "margin" else np.abs(1 / (1 + L))
-            assert T.max() <= spec * (1 + 1e-9), (ph, a, c, m)
+            assert worst(m, ph) <= spec * (1 + 1e-9), (ph, a, c, m)
 
 
 # ---- the ranking of local-search starts, against the (values × candidates) table ------------
