@@ -9,6 +9,7 @@ import asyncio
 import io
 from concurrent.futures import ThreadPoolExecutor
 
+import ipywidgets
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
@@ -146,19 +147,22 @@ def test_blitted_frames_show_what_a_full_draw_shows(make, drive):
     (PrefilterDesigner, lambda w: w.wn),
 ])
 def test_a_drag_redraws_only_what_changes(make, control):
-    """Small moves of the control a student drags redraw the changing artists alone: no full draw
-    (a whole figure takes several times longer), except where an axis limit moves on to its next
-    nice step (at most 1 of 10 moves); the unchanging text above them is laid over as an image."""
+    """Moves of the control a student drags (2 % of its range, a 10-pixel drag) redraw the changing
+    artists alone: no full draw (a whole figure takes several times longer), except where an axis
+    that follows the data must move on (at most 1 of 10 moves); the unchanging text above them is
+    laid over as an image."""
     w = make()
     Screen(w).open()
     full = []
     draw = w.fig.canvas.draw
     w.fig.canvas.draw = lambda *a, **k: (full.append(1), draw(*a, **k))[1]
     c = control(w)
-    span = c.max - c.min
+    log = isinstance(c, ipywidgets.FloatLogSlider)        # (min and max are exponents of its base)
     for k in range(10):
-        c.value = min(c.max, max(c.min, c.value + (1 if k % 2 == 0 else -0.6) * 0.002 * span))
-    assert len(full) <= 1, f"{len(full)} of 10 small moves drew the whole figure"
+        x = np.log(c.value) / np.log(c.base) if log else c.value
+        x = min(c.max, max(c.min, x + (1 if k % 2 == 0 else -0.6) * 0.02 * (c.max - c.min)))
+        c.value = c.base ** x if log else x
+    assert len(full) <= 1, f"{len(full)} of 10 moves drew the whole figure"
     assert any(w._images.values()), "no unchanging text kept as an image"
 
 

@@ -117,3 +117,16 @@ def test_nice_limits_contain_the_data_in_nice_steps(x, lo, width, scale):
     assert b - a <= 1.3 * span + 2 * q * (1 + 1e-9)
     for edge in (a, b):
         assert abs(edge / q - round(edge / q)) < 1e-6 * max(1.0, abs(edge / q))
+
+
+def test_steady_limits_keep_still_while_the_data_fits_them():
+    """steady_limits keeps the present limits while they hold the data and it fills 40 % of them,
+    and otherwise gives nice_limits, which hold it."""
+    from qftedu.widgets._base import nice_limits, steady_limits
+
+    assert steady_limits((0.0, 10.0), 2.0, 7.0) == (0.0, 10.0)
+    assert steady_limits((0.0, 10.0), 2.0, 11.0) == nice_limits(2.0, 11.0)        # out of them
+    assert steady_limits((0.0, 10.0), 4.0, 5.0) == nice_limits(4.0, 5.0)          # fills 10 % of them
+    assert steady_limits((0.0, 10.0), 4.0, 5.0, min_span=5.0) == (0.0, 10.0)      # counted as 5 wide
+    lo, hi = steady_limits((0.0, 1.0), -3.0, 40.0)
+    assert lo <= -3.0 and 40.0 <= hi

@@ -85,6 +85,18 @@ from . import _layout
 from ._view import FigureView
 
 
+def steady_limits(current, lo: float, hi: float, fill: float = 0.4, **nice):
+    """Axis limits for data spanning [lo, hi] that follow it in steps: the ``current`` limits while
+    they hold the data and it fills at least ``fill`` of them (its width counted as at least
+    ``min_span``, as :func:`nice_limits` counts it), else new :func:`nice_limits` (``nice``: its
+    keyword arguments). A drag moving the data a little then redraws only what changes."""
+    a, b = (float(v) for v in current)
+    span = max(hi - lo, nice.get("min_span", 0.0))
+    if a <= lo and hi <= b and span >= fill * (b - a):
+        return a, b
+    return nice_limits(lo, hi, **nice)
+
+
 def set_limits(ax, xlim=None, ylim=None):
     """Set an axes' limits (data units) only where they differ from the present ones: setting equal
     limits still marks the figure changed, and a changed figure is drawn whole (see Widget)."""

@@ -134,7 +134,8 @@ class StabilityExplorer(Widget):
         self.ol_poles.set_offsets(np.c_[ol.real, ol.imag])
         self.cl_poles.set_offsets(np.c_[self.poles.real, self.poles.imag])
         allp = np.concatenate([ol, self.poles])
-        lim = nice_ceil(1.2 * max(1.0, np.max(np.abs(allp))))
+        reach, now = 1.2 * max(1.0, np.max(np.abs(allp))), self.ax_s.get_xlim()[1]
+        lim = now if 0.4 * now <= reach <= now else nice_ceil(reach)   # (steady while the poles fit well)
         set_limits(self.ax_s, (-lim, lim), (-lim, lim))
         rows = "".join(
             f"<tr><td>{c.where}</td><td>{c.omega:.4g}</td><td>{c.phase_deg:.0f}°</td>"

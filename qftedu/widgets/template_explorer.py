@@ -12,7 +12,7 @@ from ..systems import phase_deg
 from ..cases import horowitz
 from ..uncertainty import Template, UncertainPlant
 from . import _layout
-from ._base import Widget, nice_limits, set_limits
+from ._base import Widget, set_limits, steady_limits
 
 __all__ = ["TemplateExplorer"]
 
@@ -206,8 +206,8 @@ class TemplateExplorer(Widget):
         self.points_zoom.set_offsets(np.c_[x, y])
         self.hull_zoom.set_data(hx, hy)
         self.nominal_zoom.set_data([x[0]], [y[0]])
-        set_limits(self.ax_zoom, nice_limits(x.min(), x.max(), min_span=1.0),   # degrees
-                   nice_limits(y.min(), y.max(), min_span=1.0))                # dB
+        set_limits(self.ax_zoom, steady_limits(self.ax_zoom.get_xlim(), x.min(), x.max(), min_span=1.0),   # degrees
+                   steady_limits(self.ax_zoom.get_ylim(), y.min(), y.max(), min_span=1.0))                # dB
 
         self.phase_spread_deg = float(np.ptp(x))
         self.mag_spread_db = float(np.ptp(y))
