@@ -30,7 +30,10 @@ def close_figures_on_rerun(ip) -> None:
         if not cell:
             return
         for fig in opened.pop(cell, []):
-            fig.close() if isinstance(fig, FigureView) else plt.close(fig)
+            if isinstance(fig, FigureView):
+                fig.close()
+            else:
+                plt.close(fig)
         before[cell] = set(map(id, _open_figures()))
 
     def post_run_cell(result):

@@ -842,10 +842,14 @@ def _refine_frequency(bs, tpl, i, r, samples, levels, rtol, options, check):
         extra += [b] if b is not None else []
     # the sparse template's gaps with no refined gap inside were false
     fin = _row_gaps(*_padded(out_lo, out_hi))
-    unc = [(p, a, b) for (wu, p, a, b) in check.unconfirmed if wu == w]
+    # (nor were those whose refined gaps were closed unconfirmed, or as narrow)
+    shut_at: dict = {}
+    for wu, p, ua, ub in check.unconfirmed + check.narrow:
+        if wu == w:
+            shut_at.setdefault(p, []).append((ua, ub))
     for j, a, b in zip(*orig):
         inside = np.any((fin[0] == j) & (fin[1] >= a - 1e-9) & (fin[2] <= b + 1e-9))
-        shut = any(p == ph[j] and a - 1e-9 <= ua and ub <= b + 1e-9 for p, ua, ub in unc)
+        shut = any(a - 1e-9 <= ua and ub <= b + 1e-9 for ua, ub in shut_at.get(ph[j], ()))
         if not inside and not shut:
             check.closed.append((w, float(ph[j]), float(a), float(b)))
     return out_lo, out_hi, extra, n, level

@@ -220,6 +220,23 @@ def test_gaps_are_flagged_when_not_confirmed():
     assert c.unconfirmed_gaps == [] and "unconfirmed" not in repr(c)
 
 
+def test_slivers_are_listed_as_narrow_not_as_false_gaps():
+    """A folded family whose template edge just touches the contour at one phase (make fuzz's
+    example): the polishing leaves thousands of 0.0004-dB slivers there; they are closed and listed
+    as narrow, none as unconfirmed, and the sparse gap they came from is not called false."""
+    plant = _folded(9.038267378794034, 0.5, 0.5, 163.12746608257123, 65.22967837586843, 6.522967837586843)
+    tpl = plant.template([65.22967837586843], "edges", n=5)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GapWarning)
+        b = bounds.margin(tpl, 2.0, phases=np.arange(0.0, 360.0, 2.0), confirm_gaps=True)
+    g = b.gap_check
+    thin = [x for x in g.narrow if x[1] == 150.0]
+    assert len(thin) > 100 and all(0 < hi - lo < gaps.MIN_GAP_DB for _, _, lo, hi in thin)
+    assert not g.unconfirmed
+    assert not [c for c in g.closed if c[1] == 150.0 and any(c[2] <= a and b <= c[3] for _, _, a, b in thin)]
+    assert not [a for a in gaps_at(b, 0)[0] if a == 150.0]            # no gap left there
+
+
 def _folded(k1, decades, centre, lag_deg, w, a):
     """k·e^(−τ·d(k)·s)/(s(s/a + 1)), k over ``decades`` from k1, τ up to a phase lag of ``lag_deg``
     at ω = w where d(k) = 1: the delay grows away from a gain near the middle of the range, so the

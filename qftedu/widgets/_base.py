@@ -188,8 +188,8 @@ class Widget:
         self._redraw(full=True)
 
     def _animate(self, *artists):
-        """Name artists that :meth:`update` changes: on an ipympl canvas they are drawn over a
-        cached image of the rest of the figure (see :meth:`_restack`)."""
+        """Name artists that :meth:`update` changes: they are drawn over a cached image of the rest
+        of the figure (see :meth:`_restack`)."""
         self._dynamic += artists
 
     def _restack(self):
