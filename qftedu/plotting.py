@@ -78,24 +78,38 @@ def nichols_chart(ax=None, phase_range=(-360.0, 0.0), mag_range_db=(-30.0, 40.0)
 
 
 class NicholsLine:
-    """A curve on a Nichols chart drawn once per 360° period (copies at k·360°, k = −2…2).
+    """A curve on a Nichols chart drawn once per 360° period (copies at k·360°, k = −2…2), as one
+    line whose copies are separated by NaN (one artist to draw, however many copies).
 
-    ``set_data(phase_deg, mag_db)`` moves every copy, so a widget can update it in place.
+    ``set_data(phase_deg, mag_db)`` moves every copy, so a widget can update it in place;
+    ``get_data()`` gives the unshifted curve. ``lines``: the artists (one Line2D).
     """
 
     def __init__(self, ax, phase_deg, mag_db, shifts=(-720, -360, 0, 360, 720), **style):
-        self.shifts = shifts
-        self.lines = []
-        for i, sh in enumerate(shifts):
-            kw = dict(style)
-            if i and "label" in kw:
-                kw["label"] = "_nolegend_"
-            self.lines += ax.plot(np.asarray(phase_deg) + sh, mag_db, **kw)
+        self.shifts = tuple(float(sh) for sh in shifts)
+        self._data = self._unshifted(phase_deg, mag_db)
+        self.lines = ax.plot(*self._copies(), **style)
+
+    @staticmethod
+    def _unshifted(phase_deg, mag_db):
+        phase, mag = np.broadcast_arrays(np.asarray(phase_deg, dtype=float).ravel(),
+                                         np.asarray(mag_db, dtype=float).ravel())
+        return phase.copy(), mag.copy()
+
+    def _copies(self):
+        phase, mag = self._data
+        gap = np.array([np.nan])
+        x = np.concatenate([part for sh in self.shifts for part in (phase + sh, gap)][:-1])
+        y = np.concatenate([part for _ in self.shifts for part in (mag, gap)][:-1])
+        return x, y
 
     def set_data(self, phase_deg, mag_db):
-        phase_deg = np.asarray(phase_deg, dtype=float)
-        for sh, line in zip(self.shifts, self.lines):
-            line.set_data(phase_deg + sh, mag_db)
+        self._data = self._unshifted(phase_deg, mag_db)
+        self.lines[0].set_data(*self._copies())
+
+    def get_data(self):
+        """The unshifted curve: (phase in degrees, magnitude in dB)."""
+        return self._data[0].copy(), self._data[1].copy()
 
     def set_visible(self, visible: bool):
         for line in self.lines:

@@ -104,7 +104,7 @@ def test_the_bound_line_is_the_stay_above_line_where_single_valued(explorer):
     explorer.spec.value = "margin"
     explorer.frequency.value = 1.0
     explorer.phase.value = -180.0
-    ph, mg = explorer.above_line.lines[2].get_data()  # the unshifted copy
+    ph, mg = explorer.above_line.get_data()
     ok = np.isfinite(mg) & (ph == -180.0)
     assert ok.any()
     bs = explorer.margin_bounds

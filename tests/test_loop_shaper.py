@@ -48,7 +48,7 @@ def test_gain_slider_moves_the_loop_and_the_verdicts():
     np.testing.assert_array_equal(ls.met, direct_met(ls.K))
     assert not ls.met.all() and "violated" in ls.readout.value
     # the loop line moved down by 26 dB
-    _, mag = ls.loop_line.lines[2].get_data()
+    _, mag = ls.loop_line.get_data()
     full = 20 * np.log10(np.abs((ls.K * horowitz.problem.nominal)(1j * ls.w)))
     np.testing.assert_allclose(mag, full, atol=1e-9)
     # a typed value does the same
@@ -131,7 +131,7 @@ def test_every_move_is_applied_even_back_to_an_earlier_value():
         assert ls.elements[0].params["k"] == v
         assert ls.texts[0].value == v
         assert ls.selected.options[0][0] == f"1: {shaping.gain(v)}"
-        _, mag = ls.loop_line.lines[2].get_data()
+        _, mag = ls.loop_line.get_data()
         full = 20 * np.log10(v * np.abs(horowitz.problem.nominal(1j * ls.w)))
         np.testing.assert_allclose(mag, full, atol=1e-9)
         seen.append(ls.readout.value)

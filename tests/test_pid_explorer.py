@@ -123,7 +123,7 @@ def test_published_pid_preset_and_its_loop(explorer):
     assert explorer.feasible == (B.satisfied(loop(kp, ki, kd, B.w)).all() and roots_stable(kp, ki, kd))
     assert explorer.feasible and template_ok(kp, ki, kd)
     # the loop on the Nichols chart is K·P0 of the current PID, on the dense grid
-    _, mag = explorer.loop_line.lines[2].get_data()
+    _, mag = explorer.loop_line.get_data()
     np.testing.assert_allclose(mag, 20 * np.log10(np.abs(loop(kp, ki, kd, explorer.w_dense))), atol=1e-9)
     Kw = np.array([complex(explorer.K(1j * w)) for w in (0.3, 3.0, 30.0)])
     np.testing.assert_allclose(Kw, kp + ki / (1j * np.array([0.3, 3.0, 30.0])) + kd * 1j * np.array([0.3, 3.0, 30.0]))

@@ -14,12 +14,19 @@ def test_nichols_chart_draws_grid_and_critical_points():
 
 
 def test_nichols_line_repeats_every_360():
+    """One artist holds every copy, NaN-separated, each the curve shifted by a multiple of 360°."""
     fig, ax = plt.subplots()
     line = plotting.NicholsLine(ax, [-200, -100], [1, 2])
-    xs = sorted(l.get_xdata()[0] for l in line.lines)
-    assert np.allclose(np.diff(xs), 360)
+    assert len(line.lines) == 1
+    x, y = line.lines[0].get_data()
+    copies = np.split(x, np.flatnonzero(np.isnan(x)))
+    starts = sorted(c[~np.isnan(c)][0] for c in copies)
+    assert np.allclose(starts, [-920, -560, -200, 160, 520])
+    assert np.allclose(y[~np.isnan(y)], np.tile([1, 2], 5))
     line.set_data([-10, -20], [0, 0])
-    assert any(np.allclose(l.get_xdata(), [-10, -20]) for l in line.lines)
+    np.testing.assert_array_equal(line.get_data()[0], [-10, -20])
+    x = line.lines[0].get_xdata()
+    assert np.allclose(x[~np.isnan(x)], np.concatenate([np.array([-10, -20]) + sh for sh in (-720, -360, 0, 360, 720)]))
     plt.close(fig)
 
 
@@ -28,8 +35,8 @@ def test_plot_loop_uses_exact_coordinates(s):
     L = 10 / (s * (s + 1))
     curve, dots = plotting.plot_loop(ax, L, w=[0.1, 1, 10], markers=[1.0])
     p, m = nichols.nichols_coordinates(L, [0.1, 1, 10])
-    np.testing.assert_allclose(curve.lines[2].get_xdata(), p)
-    np.testing.assert_allclose(dots.lines[2].get_ydata(), [20 * np.log10(10 / np.sqrt(2))])
+    np.testing.assert_allclose(curve.get_data()[0], p)
+    np.testing.assert_allclose(dots.get_data()[1], [20 * np.log10(10 / np.sqrt(2))])
     plt.close(fig)
 
 

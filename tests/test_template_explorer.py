@@ -56,7 +56,7 @@ def test_hull_outline_encloses_the_points_and_matches_scipy():
     assert set(np.round(np.c_[x[:-1], y[:-1]], 6).view("f8,f8").ravel().tolist()) == \
         set(np.round(np.c_[ph, mag][hull.vertices], 6).view("f8,f8").ravel().tolist())
     # the chart copy (unshifted, the third of the five 360° copies) carries the same outline
-    cx, cy = e.hull_chart.lines[2].get_data()
+    cx, cy = e.hull_chart.get_data()
     np.testing.assert_allclose(cx, x)
     np.testing.assert_allclose(cy, y)
 
@@ -72,9 +72,9 @@ def test_frequency_slider_moves_the_template_and_high_frequency_is_a_40_db_segme
     assert e.mag_spread_db == pytest.approx(direct(wk, 10, 10)[1] - direct(wk, 1, 1)[1], abs=1e-9)
     assert e.mag_spread_db == pytest.approx(20.0, abs=0.02)
     # the design-frequency outlines do not depend on the frequency slider
-    before = e.design_outline.lines[2].get_data()[1].copy()
+    before = e.design_outline.get_data()[1].copy()
     e.frequency.value = 3.0
-    np.testing.assert_array_equal(e.design_outline.lines[2].get_data()[1], before)
+    np.testing.assert_array_equal(e.design_outline.get_data()[1], before)
     # ... but do follow the ranges: a collapsed k range leaves one curve (a varies only)
     e.range_sliders["k"].value = (3.0, 3.0)
     k, a = grid({"k": (3.0, 3.0), "a": (1.0, 10.0)}, e.points.value)

@@ -18,7 +18,7 @@ def test_nichols_explorer_follows_its_sliders():
     c, r = nichols.m_circle(M)
     x, y = w.m_circle_line.get_data()
     np.testing.assert_allclose(np.hypot(x - c.real, y), r)
-    p, m = w.m_contour.lines[2].get_data()  # the unshifted copy
+    p, m = w.m_contour.get_data()
     np.testing.assert_allclose(p, nichols.m_contour(M)[0])
     w.N_deg.value = -60
     x, y = w.n_circle_line.get_data()
@@ -29,7 +29,7 @@ def test_nichols_explorer_follows_its_sliders():
     Mp, wp = nichols.closed_loop_peak(w.loop)
     assert w.Mp == pytest.approx(Mp) and w.wp == pytest.approx(wp)
     assert f"Mp = {Mp:.3f}" in w.readout.value
-    _, mag = w.loop_line.lines[2].get_data()
+    _, mag = w.loop_line.get_data()
     np.testing.assert_allclose(mag, w.base_mag + 20 * np.log10(2.0))
     w.M_db.value = 0.0
     assert "Re L = −1/2" in w.readout.value

@@ -214,6 +214,14 @@ class PIDExplorer(Widget):
         return ph, 20 * np.log10(np.abs(L))
 
     @property
+    def clearance_db(self) -> np.ndarray:
+        """The current loop's :meth:`~qftedu.bounds.BoundSet.clearance_db` at every bound frequency
+        (dB), computed when first read after an update."""
+        if self._clearance is None:
+            self._clearance = self.bounds.clearance_db(self.L0)
+        return self._clearance
+
+    @property
     def K(self):
         """The current PID as a TransferFunction (k_d s² + k_p s + k_i)/s."""
         return _fixed.structure("pid").tf([self.kp.value, self.ki.value, self.kd.value])
@@ -331,7 +339,7 @@ class PIDExplorer(Widget):
         self.point.set_data([kp], [ki])
         L0 = self.L0 = self._loop(self.w, self._P0_all[: self.w.size], kp, ki, kd)
         self.met = self.bounds.satisfied(L0)
-        self.clearance_db = self.bounds.clearance_db(L0)
+        self._clearance = None
         L_dense = self._loop(self.w_dense, self._P0_dense, kp, ki, kd)
         if self.u is not None:
             L_u = self._loop(self.w_u, self._P0_all[self.w.size:], kp, ki, kd)
@@ -340,8 +348,11 @@ class PIDExplorer(Widget):
             self.u_contour_ok = True
         self.stable = bool(np.all(closed_loop_poles(self.K * self.problem.nominal).real < 0))
         self.feasible = bool(self.met.all() and self.u_contour_ok and self.stable)
-        self.violations = [(float(w), float(max(-c, 0.0))) for w, ok, c in zip(self.w, self.met, self.clearance_db)
-                           if not ok]
+        # by how much each violated bound is violated (the clearances of the violated rows only:
+        # a clearance off the phase grid computes the bands at that phase, about 1 ms a frequency)
+        bad = ~self.met
+        depth = self.bounds.at(bad).clearance_db(L0[bad]) if bad.any() else np.zeros(0)
+        self.violations = [(float(w), float(max(-c, 0.0))) for w, c in zip(self.w[bad], depth)]
         self.violations.sort(key=lambda v: -v[1])
 
         ph, mg = self._nichols(L_dense)
