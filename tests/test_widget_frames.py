@@ -61,9 +61,13 @@ def levels_apart(a, b) -> int:
 
 
 def whole(widget) -> np.ndarray:
-    """The widget's figure drawn whole from its present state (animated artists included)."""
+    """The widget's figure drawn whole from its present state (animated artists included). The
+    figure is left as changed or unchanged as it was (``savefig`` marks it changed, which would make
+    the widget's next frame a full draw: then blitting would go untested)."""
     buf = io.BytesIO()
+    was = widget.fig.stale
     widget.fig.savefig(buf, format="png", dpi=widget.fig.dpi)
+    widget.fig.stale = was
     return decode(buf.getvalue())
 
 
@@ -104,25 +108,60 @@ def test_a_press_on_the_view_is_a_matplotlib_press_where_it_was():
         assert w.kp.value == pytest.approx(kp, rel=0.02) and w.ki.value == pytest.approx(ki, rel=0.02)
 
 
-@pytest.mark.parametrize("make, drive", [
-    (LoopShaper, lambda w, k: setattr(w.sliders[0][0], "value", [3.0, 0.2, 40.0, 3.0][k])),
-    (NicholsExplorer, lambda w, k: setattr(w.gain, "value", [0.5, 2.0, 0.5, 5.0][k])),
-    (StabilityExplorer, lambda w, k: setattr(w.gain, "value", [0.2, 5.0, 50.0, 0.2][k] * w.gain.value)),
-    (TemplateExplorer, lambda w, k: setattr(w.frequency, "value", [0.5, 3.0, 30.0, 0.5][k])),
-    (BoundExplorer, lambda w, k: setattr(w.phase, "value", [-200.0, -150.0, -100.0, -200.0][k])),
-    (BoundExplorer, lambda w, k: setattr(w.spec, "value", ["margin", "tracking", "margin", "tracking"][k])),
-    (PIDExplorer, lambda w, k: setattr([w.kp, w.kp, w.kd, w.ki][k], "value", [1.5, 0.7, 1.3, 0.8][k] * [w.kp, w.kp, w.kd, w.ki][k].value)),
-    (PrefilterDesigner, lambda w, k: setattr(w.wn, "value", [2.0, 5.0, 3.0, 8.0][k])),
-    (LPShaper, lambda w, k: setattr(w.centre, "value", w.centre.value + [5.0, -10.0, 5.0, 2.0][k])),
+def _move_range(w, k):
+    """A change of the template explorer's first parameter range (its design-frequency labels move,
+    an image remade when they do), or of ω (they do not)."""
+    slider = next(iter(w.range_sliders.values()))
+    lo, hi = slider.value
+    if k == 2:
+        w.frequency.value = 0.7
+    else:
+        slider.value = (lo + [0.2, -0.1, 0, 0.3][k] * (hi - lo), hi)
+
+
+def test_an_axis_that_follows_the_data_moves_without_a_full_draw():
+    """The template explorer's magnified view follows its template: moves of ω far enough to move
+    its limits draw its ticks and grid again, not the whole figure (the Nichols chart's grid)."""
+    w = TemplateExplorer()
+    screen = Screen(w)
+    screen.open()
+    full = []
+    draw = w.fig.canvas.draw
+    w.fig.canvas.draw = lambda *a, **k: (full.append(1), draw(*a, **k))[1]
+    limits = []
+    for value in (0.5, 3.0, 30.0, 0.5, 100.0):
+        w.frequency.value = value
+        limits.append((w.ax_zoom.get_xlim(), w.ax_zoom.get_ylim()))
+    assert len(set(limits)) >= 4, "the magnified view's limits should move with ω"
+    assert not full, f"{len(full)} of 5 moves drew the whole figure"
+    # (what the frames show is the whole figure: test_blitted_frames_show_what_a_full_draw_shows)
+
+
+@pytest.mark.parametrize("make, drive, full_draws", [
+    (LoopShaper, lambda w, k: setattr(w.sliders[0][0], "value", [3.0, 0.2, 40.0, 3.0][k]), 1),
+    (NicholsExplorer, lambda w, k: setattr(w.gain, "value", [0.5, 2.0, 0.5, 5.0][k]), 1),
+    (StabilityExplorer, lambda w, k: setattr(w.gain, "value", [0.2, 5.0, 50.0, 0.2][k] * w.gain.value), 1),
+    (TemplateExplorer, lambda w, k: setattr(w.frequency, "value", [0.5, 3.0, 30.0, 0.5][k]), 1),
+    (TemplateExplorer, lambda w, k: _move_range(w, k), 1),
+    (BoundExplorer, lambda w, k: setattr(w.phase, "value", [-200.0, -150.0, -100.0, -200.0][k]), 1),
+    (BoundExplorer, lambda w, k: setattr(w.spec, "value", ["margin", "tracking", "margin", "tracking"][k]), 4),
+    (PIDExplorer, lambda w, k: setattr([w.kp, w.kp, w.kd, w.ki][k], "value", [1.5, 0.7, 1.3, 0.8][k] * [w.kp, w.kp, w.kd, w.ki][k].value), 1),
+    (PrefilterDesigner, lambda w, k: setattr(w.wn, "value", [2.0, 5.0, 3.0, 8.0][k]), 1),
+    (LPShaper, lambda w, k: setattr(w.centre, "value", w.centre.value + [5.0, -10.0, 5.0, 2.0][k]), 1),
 ])
-def test_blitted_frames_show_what_a_full_draw_shows(make, drive):
+def test_blitted_frames_show_what_a_full_draw_shows(make, drive, full_draws):
     """After each change the browser's picture (the frames composed) is the figure drawn whole:
     pixel for pixel. Blitting leaves nothing stale (limits, titles or artists that changed force a
-    full draw) and stacks the artists as a whole draw does (legends and markers over curves)."""
+    full draw) and stacks the artists as a whole draw does (legends and markers over curves). At
+    most ``full_draws`` of the 4 changes are full draws, so that blitted frames are what is tested
+    (a change of the bound explorer's spec changes the whole chart)."""
     w = make()
     screen = Screen(w)
     screen.open()                       # the browser's first draw
     assert w._background is not None and screen.frames == 1
+    full = []
+    draw = w.fig.canvas.draw
+    w.fig.canvas.draw = lambda *a, **k: (full.append(1), draw(*a, **k))[1]
     for k in range(4):
         n = screen.frames
         drive(w, k)
@@ -139,6 +178,7 @@ def test_blitted_frames_show_what_a_full_draw_shows(make, drive):
         diff = np.abs(screen.image.astype(int) - truth.astype(int)).max(axis=-1)
         assert diff.max() <= 2, \
             f"change {k}: {np.count_nonzero(diff > 2)} pixels differ from the whole figure, by up to {diff.max()}"
+    assert len(full) <= full_draws, f"{len(full)} of 4 changes were full draws"
 
 
 @pytest.mark.parametrize("make, control", [

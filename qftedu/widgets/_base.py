@@ -17,6 +17,10 @@ Drawing only what changes. A widget names the artists its ``update()`` changes
 the chart, grids and bounds are rendered once, at each full draw), the unchanging text above them
 is laid over as an image kept from that draw, and the changed pixels are sent at once as a frame.
 A change of anything else (limits, titles, a bound) asks for a full draw (``_redraw(full=True)``).
+Changing artists that change seldom (labels that move only with a range slider) can be named with a
+``key`` (:meth:`Widget._animate`): they are drawn as an image remade only when the key changes. An axes
+whose limits follow the data (:meth:`Widget._follow`) has its ticks, tick labels and grid drawn that
+way, keyed by its limits, so that a change of its limits is not a full draw.
 
 Coalescing. A drag sends a slider value per pointer move, faster than a figure can be drawn; each is
 applied to the widget's state at once, but ``update()`` for values from the browser runs at most
@@ -99,11 +103,19 @@ def steady_limits(current, lo: float, hi: float, fill: float = 0.4, **nice):
 
 def set_limits(ax, xlim=None, ylim=None):
     """Set an axes' limits (data units) only where they differ from the present ones: setting equal
-    limits still marks the figure changed, and a changed figure is drawn whole (see Widget)."""
+    limits still marks the figure changed, and a changed figure is drawn whole (see Widget). The
+    figure is left as changed or unchanged as it was: a widget finds changed limits by comparing
+    them (:meth:`Widget._static_state`), and an axes that follows its data (:meth:`Widget._follow`)
+    is not drawn whole for them."""
+    fig = ax.get_figure()
+    was = (fig.stale, ax.stale) if fig is not None else None
     if xlim is not None and tuple(ax.get_xlim()) != tuple(float(v) for v in xlim):
         ax.set_xlim(*xlim)
     if ylim is not None and tuple(ax.get_ylim()) != tuple(float(v) for v in ylim):
         ax.set_ylim(*ylim)
+    if was is not None:
+        ax.stale = was[1]          # (True tells the figure too)
+        fig.stale = was[0]
 
 
 def set_text(text, value: str):
@@ -133,6 +145,19 @@ def _image_of(artists, renderer):
         return None
     src = pixels[covered].astype(np.float32)
     return covered, src[:, :3], src[:, 3:] / 255.0
+
+
+def _frozen(key):
+    """A key (numbers, arrays, strings, nested in tuples or lists) as a value that compares equal
+    exactly when the key is the same: numbers by their bits (NaN equal to NaN), arrays by shape and
+    bytes."""
+    if isinstance(key, (tuple, list)):
+        return tuple(_frozen(k) for k in key)
+    if isinstance(key, np.ndarray):
+        return ("array", key.dtype.str, key.shape, np.ascontiguousarray(key).tobytes())
+    if isinstance(key, (int, float, np.number)) and not isinstance(key, bool):
+        return np.float64(key).tobytes()
+    return key
 
 
 def _lay_over(renderer, covered, rgb, alpha):
@@ -166,6 +191,7 @@ class Widget:
         FigureCanvasAgg(fig)
         axes = fig.subplot_mosaic(mosaic)
         self._dynamic, self._layer, self._background, self._static = [], [], None, None
+        self._keys, self._following = {}, set()
         self._segments, self._images, self._last_frame = [], {}, None
         self._last_update, self._timer = -1e9, None
         self._dpi = fig.dpi
@@ -187,10 +213,22 @@ class Widget:
         self._last_frame = None
         self._redraw(full=True)
 
-    def _animate(self, *artists):
+    def _animate(self, *artists, key=None):
         """Name artists that :meth:`update` changes: they are drawn over a cached image of the rest
-        of the figure (see :meth:`_restack`)."""
+        of the figure (see :meth:`_restack`). With ``key`` (a function of no arguments), they are
+        drawn as an image, remade only when ``key()`` differs from its value when the image was made:
+        ``key()`` must change whenever anything they show changes."""
         self._dynamic += artists
+        if key is not None:
+            for a in artists:
+                self._keys[id(a)] = key
+
+    def _follow(self, ax):
+        """The limits of axes ``ax`` follow the data: its ticks, tick labels and grid are drawn as an
+        image remade when its limits change (:meth:`_animate` keyed by them), and a change of its
+        limits is not a full draw."""
+        self._following.add(id(ax))
+        self._animate(ax.xaxis, ax.yaxis, key=lambda: (tuple(ax.get_xlim()), tuple(ax.get_ylim())))
 
     def _restack(self):
         """The artists drawn at every frame, in matplotlib's drawing order: per axes, the changing
@@ -199,25 +237,35 @@ class Widget:
         labels excepted (drawn under curves, unless a changing artist lies below them). They form
         ``self._segments``, runs of artists each drawn at every frame or, for a run of unchanging
         artists holding text (legends, labels: slow to draw), kept as an image made at each full
-        draw and laid over the frame in its place (:meth:`_draw_layer`). All of them are animated:
-        the cached background holds the rest."""
+        draw and laid over the frame in its place (:meth:`_draw_layer`). A run of changing artists
+        named with a ``key`` (:meth:`_animate`) is kept as an image too, remade when the key changes.
+        All of them are animated: the cached background holds the rest.
+
+        A segment is (artists, how): how is ``"draw"`` (drawn at every frame), ``"kept"`` (an image
+        made at each full draw) or a key function (an image remade when its value changes)."""
         if not self._blits:
             return
         dynamic = {id(a) for a in self._dynamic}
         for a in self._layer:
             a.set_animated(False)
         layer, segments = [], []
+
+        def how(a):
+            return self._keys.get(id(a), "draw") if id(a) in dynamic else None
+
         for ax in sorted(self.fig.axes, key=lambda a: a.get_zorder()):
-            ticks = {id(ax.xaxis), id(ax.yaxis)}
+            ticks = {id(ax.xaxis), id(ax.yaxis)} - dynamic
             order = sorted((a for a in ax.get_children() if a is not ax.patch), key=lambda a: a.get_zorder())
             first = next((k for k, a in enumerate(order) if id(a) in dynamic), None)
             if first is None:
                 continue
             run = [a for a in order[first:] if id(a) not in ticks]
             layer += run
-            for changing, part in itertools.groupby(run, key=lambda a: id(a) in dynamic):
+            for kind, part in itertools.groupby(run, key=how):
                 part = list(part)
-                segments.append((part, not changing and any(isinstance(a, _SLOW) for a in part)))
+                if kind is None:
+                    kind = "kept" if any(isinstance(a, _SLOW) for a in part) else "draw"
+                segments.append((part, kind))
         for a in layer:
             a.set_animated(True)
         self._layer, self._segments, self._images = layer, segments, {}
@@ -231,7 +279,8 @@ class Widget:
         self._background = self.fig.canvas.copy_from_bbox(self.fig.bbox)
         self._static = self._static_state()
         renderer = self.fig.canvas.get_renderer()
-        self._images = {k: _image_of(part, renderer) for k, (part, kept) in enumerate(self._segments) if kept}
+        self._images = {k: (None, _image_of(part, renderer)) for k, (part, how) in enumerate(self._segments)
+                        if how == "kept"}
         self._draw_layer()
 
     def _draw_layer(self):
@@ -241,10 +290,14 @@ class Widget:
         IPython's post-execute hook (run after every widget message) would ask the browser for a
         full draw, whose layer would ask again, for ever."""
         renderer = self.fig.canvas.get_renderer()
-        for k, (part, kept) in enumerate(self._segments):
-            if kept and k in self._images:
-                if self._images[k] is not None:
-                    _lay_over(renderer, *self._images[k])
+        for k, (part, how) in enumerate(self._segments):
+            if callable(how):
+                key = _frozen(how())
+                if k not in self._images or self._images[k][0] != key:
+                    self._images[k] = (key, _image_of(part, renderer))
+            if how != "draw" and k in self._images:
+                if self._images[k][1] is not None:
+                    _lay_over(renderer, *self._images[k][1])
             else:
                 for a in part:
                     self.fig.draw_artist(a)
@@ -257,7 +310,8 @@ class Widget:
         state = [self.fig.get_size_inches().tolist(), self.fig.dpi]
         for ax in self.fig.axes:
             texts = [ax.title, ax._left_title, ax._right_title, ax.xaxis.label, ax.yaxis.label]
-            state += [ax.get_xlim(), ax.get_ylim(), ax.get_position().bounds,
+            limits = () if id(ax) in self._following else (ax.get_xlim(), ax.get_ylim())
+            state += [limits, ax.get_position().bounds,
                       [t.get_text() for t in texts if not t.get_animated()],
                       [id(a) for a in ax.get_children() if not a.get_animated()]]
         return state

@@ -114,10 +114,13 @@ class TemplateExplorer(Widget):
         self.points_zoom = ax.scatter([], [], s=8, color="C0", zorder=3)
         self.hull_zoom, = ax.plot(nan, nan, color="C3", lw=1.5, label="convex hull")
         self.nominal_zoom, = ax.plot(nan, nan, "ko", ms=5, label="nominal", zorder=5)
-        ax.legend(loc="best", fontsize=7)
-        self._animate(*self.nominal_line.lines, *self.design_outline.lines, *self.design_labels, self.points_chart,
+        ax.legend(loc="upper right", fontsize=7)
+        self._animate(*self.nominal_line.lines, *self.design_outline.lines, self.points_chart,
                       *self.hull_chart.lines, *self.nominal_dot.lines, self.points_zoom, self.hull_zoom,
                       self.nominal_zoom)
+        # the labels move only with the parameter ranges; the magnified view's axes follow its template
+        self._animate(*self.design_labels, key=lambda: [label.xy for label in self.design_labels])
+        self._follow(self.ax_zoom)
         self._finish([*self.range_sliders.values(), self.frequency, self.points])
 
     # ---- helpers ----------------------------------------------------------------------------
