@@ -19,14 +19,16 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 ## make lab: set up (first time) and open the course's index in JupyterLab
+## (the kernels' websockets send each message at once: qftedu/websocket.py)
+NODELAY = kernel_websocket_connection_class=qftedu.websocket.NoDelayConnection
 lab: install
-	$(BIN)/jupyter lab $(ROOT_FLAG) index.ipynb
+	$(BIN)/jupyter lab $(ROOT_FLAG) --ServerApp.$(NODELAY) index.ipynb
 
 ## make demo: the lecture demos (demos/) as Voila dashboards on this machine only
 DEMO_PORT ?= 8866
 demo: install
 	@echo "Lecture demos: http://127.0.0.1:$(DEMO_PORT)/  (Ctrl-C stops the server)"
-	@$(BIN)/voila demos --no-browser --port=$(DEMO_PORT) --Voila.ip=127.0.0.1
+	@$(BIN)/voila demos --no-browser --port=$(DEMO_PORT) --Voila.ip=127.0.0.1 --Voila.$(NODELAY)
 
 ## make test: set up (first time), then the unit tests, every notebook executed from a fresh kernel,
 ## and the browser tests (tests/browser: skipped without /usr/bin/chromium unless QFTEDU_REQUIRE_BROWSER=1)

@@ -73,6 +73,7 @@ def measure(names=None, drags: int = 20, seconds: float = 3.0, lecture: bool = F
     sys.path.insert(0, str(ROOT))
     from playwright.sync_api import sync_playwright
 
+    from qftedu.websocket import VOILA_FLAG
     from tests.browser import drag, servers
     from tests.browser.widget_page import labelled, settled
 
@@ -83,7 +84,7 @@ def measure(names=None, drags: int = 20, seconds: float = 3.0, lecture: bool = F
         files = _notebooks(folder, names, lecture)
         port = servers.free_port()
         proc = servers.start([str(servers.BIN / "voila"), str(folder), "--no-browser", f"--port={port}",
-                              "--Voila.ip=127.0.0.1"], f"http://127.0.0.1:{port}/", folder / "voila.log")
+                              "--Voila.ip=127.0.0.1", VOILA_FLAG], f"http://127.0.0.1:{port}/", folder / "voila.log")
         try:
             with sync_playwright() as p:
                 browser = p.chromium.launch(executable_path=servers.CHROMIUM, args=servers.CHROMIUM_FLAGS)

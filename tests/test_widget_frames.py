@@ -7,6 +7,7 @@ picture a full draw of the same state shows), Pillow's PNG decoder, matplotlib's
 encoder, and counting the updates."""
 import asyncio
 import io
+import time
 from concurrent.futures import ThreadPoolExecutor
 
 import ipywidgets
@@ -232,6 +233,47 @@ def test_updates_from_the_browser_are_coalesced():
     calls.clear()
     w.gain.value = 1.5                  # from code: at once
     assert calls == [1.5]
+
+
+def test_a_first_move_updates_at_once_and_a_drag_after_its_message():
+    """A value from the browser to a widget at rest is drawn while its message is handled; during a
+    drag (the last update less than REST ago, more than FRAME_PERIOD) the update waits for the
+    message to be handled (the kernel then tells the browser it may send the next value), and runs
+    as soon as the event loop is free."""
+    w = NicholsExplorer()
+    calls = []
+    update = w.update
+    w.update = lambda: (calls.append(w.gain.value), update())[1]
+
+    def from_browser(v):
+        w.gain._property_lock = {"value": v}
+        try:
+            w.gain.value = v
+        finally:
+            w.gain._property_lock = {}
+
+    async def drag():
+        await asyncio.sleep(_base.REST)
+        from_browser(0.5)
+        at_rest = list(calls)
+        await asyncio.sleep(1.5 * _base.FRAME_PERIOD)
+        from_browser(0.7)
+        during = list(calls)
+        await asyncio.sleep(0.01)
+        return at_rest, during, list(calls)
+
+    assert _base.FRAME_PERIOD < 1.5 * _base.FRAME_PERIOD < _base.REST
+    with ThreadPoolExecutor(1) as pool:
+        at_rest, during, after = pool.submit(asyncio.run, drag()).result()
+    assert at_rest == [0.5] and during == [0.5] and after == [0.5, 0.7]
+
+
+def test_flushing_the_kernels_messages_is_harmless_outside_a_kernel():
+    from qftedu.widgets import _view
+
+    t = time.perf_counter()
+    _view.flush_iopub()
+    assert time.perf_counter() - t < 0.01
 
 
 def test_a_slow_widget_previews_a_drag_and_updates_when_it_rests():

@@ -24,12 +24,15 @@ way, keyed by its limits, so that a change of its limits is not a full draw.
 
 Coalescing. A drag sends a slider value per pointer move, faster than a figure can be drawn; each is
 applied to the widget's state at once, but ``update()`` for values from the browser runs at most
-once every :data:`FRAME_PERIOD` seconds: the first at once, the latest one FRAME_PERIOD after the
-last (so the final state is always drawn, and the kernel never falls behind a drag). Values set
-by code (a notebook cell, a test) update at once. A widget whose update takes longer than a frame
-(the LP shaper solves an LP) sets :attr:`Widget.settle`: a slider's values from the browser are
-shown at once by its cheap :meth:`Widget.preview`, and ``update()`` runs when the drag has rested
-``settle`` seconds.
+once every :data:`FRAME_PERIOD` seconds (so the kernel never falls behind a drag), and the latest
+values are always drawn. A value that comes to a widget at rest (no update for :data:`REST`
+seconds) is drawn while its message is handled, the quickest answer to a first move; during a drag
+the update runs after the message is handled, when the kernel has told the browser it is free (so
+the browser sends the next value while this one is drawn), and no sooner than FRAME_PERIOD after the
+last. Values set by code (a notebook cell, a test) update at once. A widget whose update takes
+longer than a frame (the LP shaper solves an LP) sets :attr:`Widget.settle`: a slider's values from
+the browser are shown at once by its cheap :meth:`Widget.preview`, and ``update()`` runs when the
+drag has rested ``settle`` seconds.
 """
 from __future__ import annotations
 
@@ -51,6 +54,9 @@ from matplotlib.figure import Figure
 
 #: Updates from the browser at most this often (s) during a drag: 25 frames a second.
 FRAME_PERIOD = 0.04
+#: A value from the browser this long (s) after the last update (a widget at rest) is drawn while
+#: its message is handled; during a drag, after it (see Widget).
+REST = 0.25
 
 
 def png(rgba: np.ndarray, level: int = 1) -> bytes:
@@ -85,7 +91,7 @@ def nice_limits(lo: float, hi: float, pad: float = 0.15, min_span: float = 0.0):
     q = nice_ceil((1 + 2 * pad) * span / 6.0)
     return float(np.floor((lo - pad * span) / q) * q), float(np.ceil((hi + pad * span) / q) * q)
 
-from . import _layout
+from . import _layout, _view
 from ._view import FigureView
 
 
@@ -224,11 +230,13 @@ class Widget:
                 self._keys[id(a)] = key
 
     def _follow(self, ax):
-        """The limits of axes ``ax`` follow the data: its ticks, tick labels and grid are drawn as an
-        image remade when its limits change (:meth:`_animate` keyed by them), and a change of its
-        limits is not a full draw."""
+        """The limits of axes ``ax`` follow the data: the ticks, tick labels and grid of each of its
+        axes are drawn as an image remade when that axis' limits change (:meth:`_animate` keyed by
+        them: the x axis' grid lines span the axes' height whatever its y limits), and a change of
+        its limits is not a full draw."""
         self._following.add(id(ax))
-        self._animate(ax.xaxis, ax.yaxis, key=lambda: (tuple(ax.get_xlim()), tuple(ax.get_ylim())))
+        self._animate(ax.xaxis, key=lambda: tuple(ax.get_xlim()))
+        self._animate(ax.yaxis, key=lambda: tuple(ax.get_ylim()))
 
     def _restack(self):
         """The artists drawn at every frame, in matplotlib's drawing order: per axes, the changing
@@ -350,8 +358,9 @@ class Widget:
         raise NotImplementedError
 
     def _changed(self, control=None):
-        """A control changed: :meth:`update` now, or, for a value from the browser within
-        FRAME_PERIOD of the last update, once FRAME_PERIOD after it (with the latest values)."""
+        """A control changed: :meth:`update` now, or, for a value from the browser within REST of
+        the last update (a drag), from the event loop once this message is handled and at least
+        FRAME_PERIOD after the last update (with the latest values)."""
         from_browser = bool(getattr(control, "_property_lock", None))
         try:
             loop = asyncio.get_running_loop()
@@ -363,11 +372,11 @@ class Widget:
                 self._timer.cancel()
             self._timer = loop.call_later(self.settle, self._late_update)
             return
-        wait = self._last_update + FRAME_PERIOD - time.monotonic()
-        if not from_browser or loop is None or (wait <= 0 and self._timer is None):
+        since = time.monotonic() - self._last_update
+        if not from_browser or loop is None or (since >= REST and self._timer is None):
             self._run_update()
         elif self._timer is None:
-            self._timer = loop.call_later(max(wait, 0.0), self._late_update)
+            self._timer = loop.call_later(max(FRAME_PERIOD - since, 0.0), self._late_update)
 
     def _run_update(self):
         if self._timer is not None:
@@ -378,8 +387,10 @@ class Widget:
 
     def _late_update(self):
         """The coalesced update, run by the event loop: an error is shown in the readout (there is
-        no caller to raise it to)."""
+        no caller to raise it to). The kernel's messages so far (the idle status that lets the
+        browser send the next value) are sent first."""
         self._timer = None
+        _view.flush_iopub()
         try:
             self._run_update()
         except Exception as err:  # noqa: BLE001

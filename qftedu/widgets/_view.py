@@ -115,3 +115,22 @@ class FigureView(anywidget.AnyWidget):
         """Send a PNG frame: ``whole``, or changed pixels (the rest transparent) to draw over the
         last frame with their top left at (x, y) pixels of the figure's image."""
         self.send({"type": "frame", "whole": bool(whole), "x": int(x), "y": int(y)}, buffers=[png])
+        flush_iopub()
+
+
+def flush_iopub(timeout: float = 0.05):
+    """Wait (at most ``timeout`` s) until the kernel's IOPub thread has sent what was published:
+    during a drag the next update would otherwise hold the interpreter while the frame waits to be
+    sent (ipykernel sends from a thread of its own)."""
+    import threading
+
+    try:
+        from ipykernel.kernelbase import Kernel
+        thread = Kernel.instance().iopub_socket.io_thread if Kernel.initialized() else None
+    except Exception:  # noqa: BLE001 - not in an ipykernel (plain Python, another kernel)
+        return
+    if thread is None or not thread.thread.is_alive():
+        return
+    done = threading.Event()
+    thread.schedule(done.set)
+    done.wait(timeout)

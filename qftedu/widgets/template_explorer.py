@@ -19,6 +19,9 @@ __all__ = ["TemplateExplorer"]
 
 #: Largest number of grid plants drawn (the points per parameter are lowered to stay below it).
 MAX_PLANTS = 4096
+#: How the magnified view follows its template (:func:`~._base.steady_limits`; spans in degrees or
+#: dB): an ω sweep across the slider moves its limits at 21 of 108 moves (37 with 0.4 and 0.15).
+ZOOM = dict(fill=0.3, pad=0.3, min_span=1.0)
 
 
 def _slider_limits(lo, hi):
@@ -85,7 +88,7 @@ class TemplateExplorer(Widget):
         # the nominal's continuous phase on a dense frequency grid (computed once)
         self._w_dense = np.geomspace(10 ** self.frequency.min, 10 ** self.frequency.max, 400)
         self._phase_cache = {}
-        self._nominal_key = None
+        self._design = None          # (the design rows' phases and magnitudes, their hull outlines)
 
         axes = self._figure(_layout.figsize((9.6, 4.6), (1880, 740)), [["chart", "chart", "zoom"]])
         self.ax_chart, self.ax_zoom = axes["chart"], axes["zoom"]
@@ -190,14 +193,18 @@ class TemplateExplorer(Widget):
         phase, mag = tpl.phase_deg, tpl.mag_db
 
         self.nominal_line.set_data(phase0, 20 * np.log10(np.abs(resp0)))
-        # grey: hull outlines of the design-frequency templates
-        ox, oy = [], []
+        # grey: hull outlines of the design-frequency templates (the same while only ω moves)
+        design = (phase[:-1], mag[:-1])
+        if self._design is None or not all(np.array_equal(a, b) for a, b in zip(design, self._design[0])):
+            ox, oy = [], []
+            for i in range(self.w.size):
+                x, y = _hull_outline(phase[i], mag[i])
+                ox += [x, [np.nan]]
+                oy += [y, [np.nan]]
+            self._design = (tuple(a.copy() for a in design), np.concatenate(ox), np.concatenate(oy))
+            self.design_outline.set_data(self._design[1], self._design[2])
         for i in range(self.w.size):
-            x, y = _hull_outline(phase[i], mag[i])
-            ox += [x, [np.nan]]
-            oy += [y, [np.nan]]
             self.design_labels[i].xy = (phase[i, 0], mag[i, 0])
-        self.design_outline.set_data(np.concatenate(ox), np.concatenate(oy))
 
         # colour: the chosen frequency (last row)
         x, y = phase[-1], mag[-1]
@@ -209,8 +216,10 @@ class TemplateExplorer(Widget):
         self.points_zoom.set_offsets(np.c_[x, y])
         self.hull_zoom.set_data(hx, hy)
         self.nominal_zoom.set_data([x[0]], [y[0]])
-        set_limits(self.ax_zoom, steady_limits(self.ax_zoom.get_xlim(), x.min(), x.max(), min_span=1.0),   # degrees
-                   steady_limits(self.ax_zoom.get_ylim(), y.min(), y.max(), min_span=1.0))                # dB
+        # the magnified view follows the template in steps: it moves when the template leaves it or
+        # fills less than 30 % of it, to limits with 30 % of room each side
+        set_limits(self.ax_zoom, steady_limits(self.ax_zoom.get_xlim(), x.min(), x.max(), **ZOOM),   # degrees
+                   steady_limits(self.ax_zoom.get_ylim(), y.min(), y.max(), **ZOOM))                # dB
 
         self.phase_spread_deg = float(np.ptp(x))
         self.mag_spread_db = float(np.ptp(y))

@@ -16,6 +16,8 @@ from pathlib import Path
 
 import pytest
 
+from qftedu.websocket import LAB_FLAG, VOILA_FLAG
+
 from . import servers
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -96,7 +98,7 @@ def voila(tmp_path_factory):
     port = servers.free_port()
     log = tmp_path_factory.mktemp("voila") / "voila.log"
     proc = servers.start([str(servers.BIN / "voila"), str(ROOT / "demos"), "--no-browser", f"--port={port}",
-                          "--Voila.ip=127.0.0.1", "--show_tracebacks=True"],
+                          "--Voila.ip=127.0.0.1", "--show_tracebacks=True", VOILA_FLAG],
                          f"http://127.0.0.1:{port}/", log)
     try:
         yield f"http://127.0.0.1:{port}"
@@ -120,7 +122,7 @@ def lab(tmp_path_factory):
         f.write_text(json.dumps(value))
     port = servers.free_port()
     cmd = [str(servers.BIN / "jupyter-lab"), "--no-browser", f"--port={port}", "--ServerApp.ip=127.0.0.1",
-           "--IdentityProvider.token=", "--ServerApp.password=", f"--ServerApp.root_dir={tmp}"]
+           "--IdentityProvider.token=", "--ServerApp.password=", f"--ServerApp.root_dir={tmp}", LAB_FLAG]
     if os.geteuid() == 0:
         cmd.append("--allow-root")
     env = {"JUPYTERLAB_SETTINGS_DIR": str(settings), "JUPYTERLAB_WORKSPACES_DIR": str(tmp / "workspaces")}
