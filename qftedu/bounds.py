@@ -324,12 +324,14 @@ class BoundSet:
         """
         L, one = self._loops(L0)
         out = np.empty(L.shape, dtype=bool)
+        j, dist = self._lookup(np.angle(L, deg=True))       # (every frequency's phases at once)
+        on = dist <= _PHASE_TOL
         for i in range(self.w.size):
-            j, dist = self._lookup(np.angle(L[i], deg=True))
-            on = dist <= _PHASE_TOL
-            out[i, on] = ~_inside(self.lo[i][j[on]], self.hi[i][j[on]], _db(np.abs(L[i, on])))
-            if (~on).any():
-                out[i, ~on] = self._direct(i, L[i, ~on])
+            row = on[i]
+            if row.any():
+                out[i, row] = ~_inside(self.lo[i][j[i, row]], self.hi[i][j[i, row]], _db(np.abs(L[i, row])))
+            if not row.all():
+                out[i, ~row] = self._direct(i, L[i, ~row])
         return out[:, 0] if one else out
 
     def bands_at(self, i: int, phase_deg):

@@ -415,22 +415,28 @@ class Widget:
     def _send_frame(self):
         """Send the view the pixels changed since the last frame: the smallest rectangle holding
         them, its unchanged pixels transparent, drawn at its place over what the view shows; or the
-        whole image when there is no last frame, its size changed or it has transparent pixels.
+        whole image when there is no last frame, its size changed or the rectangle has pixels not
+        wholly opaque (a diff frame is drawn over the last, so it can only replace opaque pixels).
         Nothing when no pixel changed."""
         pixels = np.asarray(self.fig.canvas.buffer_rgba())
         buff = pixels.view(np.uint32)[:, :, 0]
         last = self._last_frame
-        whole = last is None or last.shape != buff.shape or bool((pixels[:, :, 3] != 255).any())
-        if whole:
-            out, row, col = buff, 0, 0
-        else:
+        whole = last is None or last.shape != buff.shape
+        if not whole:
             changed = buff != last
-            rows, cols = np.flatnonzero(changed.any(axis=1)), np.flatnonzero(changed.any(axis=0))
+            rows = np.flatnonzero(changed.any(axis=1))
             if not rows.size:
                 return
-            row, col = int(rows[0]), int(cols[0])
-            box = (slice(row, rows[-1] + 1), slice(col, cols[-1] + 1))
+            r0, r1 = int(rows[0]), int(rows[-1]) + 1
+            cols = np.flatnonzero(changed[r0:r1].any(axis=0))
+            box = (slice(r0, r1), slice(int(cols[0]), int(cols[-1]) + 1))
+            whole = bool((pixels[box][..., 3] != 255).any())
+        if whole:
+            out, row, col = buff, 0, 0
+            self._last_frame = buff.copy()
+        else:
+            row, col = box[0].start, box[1].start
             out = np.where(changed[box], buff[box], 0)
-        self._last_frame = buff.copy()
+            last[box] = buff[box]
         frame = png(np.ascontiguousarray(out).view(np.uint8).reshape((*out.shape, 4)))
         self.view.show_frame(frame, whole, col, row)
