@@ -15,6 +15,7 @@ import socket
 import time
 import urllib.request
 import uuid
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -96,7 +97,9 @@ def test_kernel_websockets_send_at_once(lab):
         return nodelay, gaps
 
     try:
-        nodelay, gaps = asyncio.run(run())
+        # in a thread of its own: under the browser tests the main thread already runs Playwright's loop
+        with ThreadPoolExecutor(1) as pool:
+            nodelay, gaps = pool.submit(lambda: asyncio.run(run())).result()
     finally:
         req = urllib.request.Request(f"{lab}/api/kernels/{kernel}", method="DELETE",
                                      headers={"Cookie": "_xsrf=qftedu", "X-XSRFToken": "qftedu"})
