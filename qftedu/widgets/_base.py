@@ -153,6 +153,18 @@ def _image_of(artists, renderer):
     return covered, src[:, :3], src[:, 3:] / 255.0
 
 
+def _rounding(change) -> bool:
+    """Whether a control's new value is only the browser's rounding of the present one: a number
+    from the browser within 10⁻¹² of it, relatively. A log slider shows its value as a power of
+    its base and sends back what it shows, a few units in the last place away, as soon as its page
+    opens (the PID explorer then recomputed its whole (k_p, k_i) plane for a k_d moved by 10⁻¹⁶:
+    1.8 s before the first drag answered). No drag moves a slider that little."""
+    owner, old, new = change["owner"], change["old"], change["new"]
+    numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (old, new))
+    return (numbers and bool(getattr(owner, "_property_lock", None))
+            and abs(new - old) <= 1e-12 * max(abs(old), abs(new)))
+
+
 def _frozen(key):
     """A key (numbers, arrays, strings, nested in tuples or lists) as a value that compares equal
     exactly when the key is the same: numbers by their bits (NaN equal to NaN), arrays by shape and
@@ -335,7 +347,8 @@ class Widget:
         self.ui = widgets.VBox(parts).add_class("qftedu-widget")
         for c in controls if watch is None else watch:
             if hasattr(c, "value"):
-                c.observe(lambda change: self._changed(change["owner"]), names="value")
+                c.observe(lambda change: None if _rounding(change) else self._changed(change["owner"]),
+                          names="value")
         self.fig.tight_layout()
         self._restack()
         self.update()
