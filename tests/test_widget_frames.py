@@ -290,10 +290,12 @@ def test_a_log_sliders_rounding_from_the_browser_is_no_change():
     kd = w.kd.value
     from_browser(w.kd, kd * (1 + 4e-16))
     assert calls == [] and grids == [] and w.kd.value != kd
+    from_browser(w.kp, w.kp.value * 1.05)           # the next drag: the plane is the same
+    assert len(calls) == 1 and grids == []
     from_browser(w.kd, kd * (1 + 1e-6))
-    assert len(calls) == 1 and len(grids) == 1
+    assert len(calls) == 2 and len(grids) == 1
     w.kd.value = w.kd.value * (1 + 1e-15)          # from code: always an update
-    assert len(calls) == 2
+    assert len(calls) == 3
 
 
 def test_flushing_the_kernels_messages_is_harmless_outside_a_kernel():

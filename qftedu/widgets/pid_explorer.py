@@ -331,8 +331,11 @@ class PIDExplorer(Widget):
         if self._hold:
             return
         kp, ki, kd = self.kp.value, self.ki.value, self.kd.value
-        plane = self._grid_kd != kd or self._shown != self.show_group.value   # the shaded plane changes
-        if self._grid_kd != kd:
+        # a new k_d means a new plane; a k_d the browser rounded in its last place (a log slider's
+        # value sent back as a power of ten when its page opens) is the same k_d
+        new_kd = self._grid_kd is None or abs(kd - self._grid_kd) > 1e-12 * abs(kd)
+        plane = new_kd or self._shown != self.show_group.value   # the shaded plane changes
+        if new_kd:
             self._compute_grid(kd)
         if self._shown != self.show_group.value:
             self._draw_grid()
