@@ -272,30 +272,36 @@ def test_a_log_sliders_rounding_from_the_browser_is_no_change():
     """A log slider sends back its value as the browser shows it, a few units in the last place off,
     when its page opens: that is no move (the PID explorer recomputed its plane for it, 1.8 s); a
     value from the browser that differs more, or any value from code, updates."""
-    w = PIDExplorer()
-    calls = []
-    update = w.update
-    w.update = lambda: (calls.append(w.kd.value), update())[1]
-    grids = []
-    compute = w._compute_grid
-    w._compute_grid = lambda kd: (grids.append(kd), compute(kd))[1]
+    # in a thread with no event loop, so that each value updates while it is handled (under the
+    # browser tests the main thread runs Playwright's loop, and a drag's values would update later)
+    def run():
+        w = PIDExplorer()
+        calls = []
+        update = w.update
+        w.update = lambda: (calls.append(w.kd.value), update())[1]
+        grids = []
+        compute = w._compute_grid
+        w._compute_grid = lambda kd: (grids.append(kd), compute(kd))[1]
 
-    def from_browser(slider, v):
-        slider._property_lock = {"value": v}
-        try:
-            slider.value = v
-        finally:
-            slider._property_lock = {}
+        def from_browser(slider, v):
+            slider._property_lock = {"value": v}
+            try:
+                slider.value = v
+            finally:
+                slider._property_lock = {}
 
-    kd = w.kd.value
-    from_browser(w.kd, kd * (1 + 4e-16))
-    assert calls == [] and grids == [] and w.kd.value != kd
-    from_browser(w.kp, w.kp.value * 1.05)           # the next drag: the plane is the same
-    assert len(calls) == 1 and grids == []
-    from_browser(w.kd, kd * (1 + 1e-6))
-    assert len(calls) == 2 and len(grids) == 1
-    w.kd.value = w.kd.value * (1 + 1e-15)          # from code: always an update
-    assert len(calls) == 3
+        kd = w.kd.value
+        from_browser(w.kd, kd * (1 + 4e-16))
+        assert calls == [] and grids == [] and w.kd.value != kd
+        from_browser(w.kp, w.kp.value * 1.05)           # the next drag: the plane is the same
+        assert len(calls) == 1 and grids == []
+        from_browser(w.kd, kd * (1 + 1e-6))
+        assert len(calls) == 2 and len(grids) == 1
+        w.kd.value = w.kd.value * (1 + 1e-15)          # from code: always an update
+        assert len(calls) == 3
+
+    with ThreadPoolExecutor(1) as pool:
+        pool.submit(run).result()
 
 
 def test_flushing_the_kernels_messages_is_harmless_outside_a_kernel():
