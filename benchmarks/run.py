@@ -336,6 +336,42 @@ def actuator_bounds_s():
     return median_time(build, repeat=3)
 
 
+_DESIGN_SET = {}
+
+
+def _design_set() -> dict:
+    """qftedu.design on the benchmark set and 20 random problems (benchmarks/design_set.py), measured
+    once for the benchmarks below; the table is printed and written to benchmarks/design_set.json."""
+    if not _DESIGN_SET:
+        from design_set import measure, table
+
+        _DESIGN_SET.update(measure())
+        print(table(_DESIGN_SET), flush=True)
+        (ROOT / "benchmarks" / "design_set.json").write_text(json.dumps(_DESIGN_SET, indent=2) + "\n")
+    return _DESIGN_SET
+
+
+@bench("design_set_s", "s", "minutes, not hours")
+def design_set_s():
+    """qftedu.design on every benchmark problem, one after another (seconds in all)."""
+    return sum(r["seconds"] for r in _design_set()["problems"])
+
+
+@bench("design_worst_gain_ratio", "", "<= 1 (ours / published, the worst problem)")
+def design_worst_gain_ratio():
+    """The largest ratio of our high-frequency gain to the published controller's over the benchmark
+    problems (each measured as the peak of |K(jω)|·ω^r above the highest design frequency); a
+    problem with no design counts as infinite."""
+    return max(float("inf") if r["ratio"] is None else r["ratio"] for r in _design_set()["problems"])
+
+
+@bench("design_random_success_pct", "%", ">= 95 (validated designs of random well-posed problems)")
+def design_random_success_pct():
+    """The share of 20 random well-posed problems (qftedu.cases.random_problems) that qftedu.design
+    returns a design for; every design it returns has passed validation."""
+    return _design_set()["random"]["success_pct"]
+
+
 @bench("course_execution_s", "s", "<= 300")
 def course_execution_s():
     """Executing every chapter notebook from a fresh kernel (nbclient), one after another."""

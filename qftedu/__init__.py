@@ -18,6 +18,7 @@ from . import check, nichols, plotting, stability, systems  # noqa: F401,E402
 from .uncertainty import DiskUncertainty, Template, UncertainPlant  # noqa: F401,E402
 from . import bode, bounds, specs  # noqa: F401,E402
 from .problem import Problem  # noqa: F401,E402
+from .automatic import Design, DesignError, design  # noqa: F401,E402
 
 __version__ = "0.1.0"
 

@@ -5,10 +5,10 @@ when it holds between those frequencies and for plants that were not in the temp
 checks, over a dense frequency grid and over the box's vertices, edges and random draws:
 
 * tracking: B_L ≤ |F·T_p| ≤ B_U (or, without F, the spread of |T_p| against δ), for ω up to the
-  tracking limit;
+  tracking limit (and at most the highest design frequency: the spec is posed up to there);
 * robust margin: |T_p| ≤ M;
 * sensitivity |1/(1 + L_p)| ≤ W_s, input disturbance |P/(1 + L_p)| ≤ W_i and control effort
-  |K/(1 + L_p)| ≤ W_u, when given;
+  |K/(1 + L_p)| ≤ W_u, when given (up to each one's ``Problem.max_frequency``);
 * robust stability of every sampled plant, by the Nichols-chart rule and by closed-loop poles;
 
 and reports the worst excess of each spec (dB; negative = met with that much to spare), with the
@@ -57,6 +57,7 @@ class Report:
     rows: list = field(default_factory=list)   # (spec, worst excess dB, ω rad/s, params dict)
     n_plants: int = 0
     frequencies: np.ndarray = None
+    curves: dict = field(default_factory=dict)         # spec → worst excess over the plants at each ω (dB)
     unstable: list = field(default_factory=list)       # params of plants whose closed loop is unstable
     disagreements: list = field(default_factory=list)  # params where the Nichols rule and the poles differ
 
@@ -75,10 +76,11 @@ class Report:
         raise KeyError(f"no spec {spec!r} in the report; it has {[r[0] for r in self.rows]}")
 
     def __str__(self):
-        lines = [f"{'spec':<20s} {'worst excess':>13s} {'at ω (rad/s)':>13s}  parameters"]
+        width = max([20] + [len(r[0]) for r in self.rows])
+        lines = [f"{'spec':<{width}s} {'worst excess':>13s} {'at ω (rad/s)':>13s}  parameters"]
         for spec, ex, w, p in self.rows:
             par = ", ".join(f"{k}={v:.4g}" for k, v in p.items())
-            lines.append(f"{spec:<20s} {ex:+10.3f} dB {w:13.4g}  {par}")
+            lines.append(f"{spec:<{width}s} {ex:+10.3f} dB {w:13.4g}  {par}")
         lines.append(f"{self.n_plants} plants, {self.frequencies.size} frequencies: "
                      f"{len(self.unstable)} unstable closed loops; "
                      + ("Nichols rule and closed-loop poles agree" if not self.disagreements
@@ -114,36 +116,34 @@ def validate(problem, K, F=None, w=None, n_random: int = 300, seed: int = 0, che
     Tdb = 20 * np.log10(np.abs(T))
     rep = Report(n_plants=n, frequencies=w)
 
-    def worst(spec, excess):
+    def worst(spec, excess, ww=w):
         i, j = np.unravel_index(np.nanargmax(excess), excess.shape)
-        rep.rows.append((spec, float(excess[i, j]), float(w[i]), {k: float(v[j]) for k, v in params.items()}))
+        rep.rows.append((spec, float(excess[i, j]), float(ww[i]), {k: float(v[j]) for k, v in params.items()}))
+        rep.curves[spec] = (ww, excess.max(axis=1))
 
     if problem.tracking is not None:
         upper, lower = problem.tracking
-        mask = w <= problem.tracking_max_frequency
+        mask = w <= min(problem.tracking_max_frequency, wd.max())   # the spec is defined up to there
         up = 20 * np.log10(weight_on(upper, w[mask], "upper"))[:, None]
         lo = 20 * np.log10(weight_on(lower, w[mask], "lower"))[:, None]
         if F is not None:
             FT = Tdb[mask] + 20 * np.log10(np.abs(frequency_response(as_siso(F, "F"), w[mask])))[:, None]
-            ex = np.maximum(FT - up, lo - FT)
-            i, j = np.unravel_index(np.argmax(ex), ex.shape)
-            rep.rows.append(("tracking |F T|", float(ex[i, j]), float(w[mask][i]),
-                             {k: float(v[j]) for k, v in params.items()}))
+            worst("tracking |F T|", np.maximum(FT - up, lo - FT), w[mask])
         else:
             spread = Tdb[mask].max(axis=1) - Tdb[mask].min(axis=1)
             ex = spread - (up - lo)[:, 0]
             i = int(np.argmax(ex))
             rep.rows.append(("tracking spread", float(ex[i]), float(w[mask][i]), {}))
+            rep.curves["tracking spread"] = (w[mask], ex)
     if problem.margin is not None:
         worst("margin |T|", Tdb - 20 * np.log10(_on_grid(problem.margin, w, "M"))[:, None])
-    if problem.sensitivity is not None:
-        worst("sensitivity |S|", 20 * np.log10(np.abs(1 / (1 + L)) / _on_grid(problem.sensitivity, w, "W")[:, None]))
-    if problem.input_disturbance is not None:
-        worst("input disturbance |P S|",
-              20 * np.log10(np.abs(P / (1 + L)) / _on_grid(problem.input_disturbance, w, "W")[:, None]))
-    if problem.control_effort is not None:
-        worst("control effort |K S|",
-              20 * np.log10(np.abs(Kw / (1 + L)) / _on_grid(problem.control_effort, w, "W")[:, None]))
+    for spec, label, num in (("sensitivity", "sensitivity |S|", 1.0), ("input_disturbance", "input disturbance |P S|", P),
+                             ("control_effort", "control effort |K S|", Kw)):
+        W = getattr(problem, spec)
+        if W is None:
+            continue
+        ex = 20 * np.log10(np.abs(num / (1 + L)) / _on_grid(W, w, "W")[:, None])
+        worst(label, np.where((w <= problem.limit(spec))[:, None], ex, -np.inf))
     if check_stability:
         for j in range(n):
             p = {k: float(v[j]) for k, v in params.items()}

@@ -25,7 +25,7 @@ __all__ = ["closed_loop_range_db", "allowed_band_db", "fit"]
 
 
 def _loops(tpl: Template, K):
-    K = as_siso(K, "K")
+    K = as_siso(K, "K", allow_improper=True)   # an ideal PID: its loops K·P are proper
     L0 = frequency_response(K, tpl.w) * tpl.nominal_values
     return L0[:, None] * tpl.points / tpl.nominal_values[:, None]
 
@@ -40,16 +40,18 @@ def closed_loop_range_db(tpl: Template, K):
     return T.min(axis=1), T.max(axis=1)
 
 
-def allowed_band_db(tpl: Template, K, upper, lower):
+def allowed_band_db(tpl: Template, K, upper, lower, slack_db: float = 0.0):
     """(F_lo, F_hi) in dB: the band in which 20log|F(jω)| must lie at each template frequency so that
-    every plant's |F·T| stays between |B_L| (``lower``) and |B_U| (``upper``).
+    every plant's |F·T| stays between |B_L| (``lower``) and |B_U| (``upper``), widened by
+    ``slack_db`` ≥ 0 on each side (a tolerance, e.g. that of :class:`~qftedu.analysis.Report`).
 
     Raises ``ValueError`` naming the frequency where the band is empty (the closed-loop spread with
     this K exceeds the allowed spread there: the controller, not the prefilter, must change)."""
     tmin, tmax = closed_loop_range_db(tpl, K)
     up = 20 * np.log10(weight_on(upper, tpl.w, "upper"))
     lo = 20 * np.log10(weight_on(lower, tpl.w, "lower"))
-    f_lo, f_hi = lo - tmin, up - tmax
+    slack_db = _checks.real(slack_db, "slack_db (dB)", nonnegative=True)
+    f_lo, f_hi = lo - tmin - slack_db, up - tmax + slack_db
     bad = f_lo > f_hi + 1e-12
     if bad.any():
         i = int(np.argmax(bad))
@@ -108,7 +110,8 @@ def fit(w, band_db, order: int = 2):
         return 1 / (1 - (w / wn) ** 2 + 2j * zeta * w / wn)
 
     def resid(x):
-        g = 20 * np.log10(np.abs(model(x)))
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):   # a trial far off: inf, the fit backs off
+            g = 20 * np.log10(np.abs(model(x)))
         return (g - mid) / np.maximum(half, 0.05)
 
     best = None

@@ -28,11 +28,19 @@ class Problem:
     margin_frequencies : extra frequencies (rad/s) where only the margin spec is imposed (the
         margin holds at every frequency; bounds at the design frequencies alone leave gaps that an
         optimiser finds)
+    max_frequency : the highest frequency (rad/s) of each disturbance or effort spec, by name
+        (``"sensitivity"``, ``"input_disturbance"``, ``"control_effort"``): e.g. ``{"sensitivity": 10}``
+        imposes the sensitivity weight only up to 10 rad/s (its bounds at the design frequencies up to
+        there, and :func:`~qftedu.analysis.validate` checks it up to there). Default: every frequency.
     """
+
+    #: The specs a frequency limit (``max_frequency``) may be given for.
+    LIMITED = ("sensitivity", "input_disturbance", "control_effort")
 
     def __init__(self, plant: UncertainPlant, frequencies, margin=None, tracking=None,
                  tracking_max_frequency=np.inf, sensitivity=None, input_disturbance=None,
-                 control_effort=None, template_method: str = "edges", n: int = 4, margin_frequencies=None):
+                 control_effort=None, template_method: str = "edges", n: int = 4, margin_frequencies=None,
+                 max_frequency=None):
         if not isinstance(plant, UncertainPlant):
             raise TypeError(f"plant must be an UncertainPlant, got {type(plant).__name__}")
         self.plant = plant
@@ -60,6 +68,17 @@ class Problem:
         if mf.size and margin is None:
             raise ValueError("margin_frequencies given without a margin spec")
         self.margin_frequencies = np.sort(mf)
+        limits = {} if max_frequency is None else dict(max_frequency)
+        for name, wmax in limits.items():
+            if name not in self.LIMITED:
+                raise ValueError(f"max_frequency: unknown spec {name!r}; use one of {list(self.LIMITED)}")
+            if getattr(self, name) is None:
+                raise ValueError(f"max_frequency given for {name!r}, but the problem has no {name} spec")
+            limits[name] = _checks.real(wmax, f"max_frequency[{name!r}] (rad/s)", positive=True, finite=False)
+            if not np.any(self.frequencies <= limits[name]):
+                raise ValueError(f"max_frequency[{name!r}] = {limits[name]:g} rad/s lies below every design frequency "
+                                 f"(lowest {self.frequencies.min():g} rad/s): the spec would apply nowhere")
+        self.max_frequency = limits
         if all(x is None for x in (margin, tracking, sensitivity, input_disturbance, control_effort)):
             raise ValueError("a problem needs at least one specification")
         # the specs, checked now (not on first use): positive, finite weights at the design frequencies
@@ -101,10 +120,18 @@ class Problem:
                 out["tracking"] = bounds.tracking(tpl.at(mask), *self.tracking)
         for name, fn in (("sensitivity", bounds.sensitivity), ("input disturbance", bounds.input_disturbance),
                          ("control effort", bounds.control_effort)):
-            W = getattr(self, name.replace(" ", "_"))
+            attr = name.replace(" ", "_")
+            W = getattr(self, attr)
             if W is not None:
-                out[name] = fn(tpl, W)
+                mask = self.frequencies <= self.limit(attr)
+                out[name] = fn(tpl.at(mask), W if np.ndim(W) == 0 or hasattr(W, "num") else np.asarray(W)[mask])
         return out
+
+    def limit(self, spec: str) -> float:
+        """The highest frequency (rad/s) where ``spec`` is imposed (∞ if it has no limit)."""
+        if spec == "tracking":
+            return self.tracking_max_frequency
+        return self.max_frequency.get(spec, np.inf)
 
     @cached_property
     def bounds(self):

@@ -22,11 +22,13 @@ __all__ = [
 
 def weight_on(W, w, name: str = "W") -> np.ndarray:
     """|W(jω)| at frequencies ``w`` (rad/s; finite, non-negative, any shape) as a positive array:
-    W a number, array or TransferFunction. Raises ``ValueError`` naming ``name`` and the frequency
-    where |W| is not positive and finite."""
+    W a number, array or TransferFunction (which may be improper: a weight is only evaluated on
+    the frequency axis, and a disturbance spec such as the toolbox's 0.02(s³ + …)/(s² + …) grows
+    without limit). Raises ``ValueError`` naming ``name`` and the frequency where |W| is not
+    positive and finite."""
     w = _checks.frequencies(w, "w", positive=False, ndim=None, min_size=0)
     if isinstance(W, control.TransferFunction):
-        vals = np.abs(frequency_response(as_siso(W, name), w))
+        vals = np.abs(frequency_response(as_siso(W, name, allow_improper=True), w))
     else:
         if isinstance(W, (str, bytes)) or np.iscomplexobj(W):
             raise TypeError(f"{name} must be a real linear magnitude, an array of them or a TransferFunction, got {W!r}")

@@ -132,13 +132,71 @@ def test_fit_errors():
         fit_minimum_phase(w, np.zeros(5), np.zeros(5), weights=-np.ones(5))
 
 
-def test_infeasible_spec_names_the_frequencies():
+def test_a_failed_search_is_not_called_infeasible():
+    """With corners over a whole decade and three LP solves a start, no start finds a loop: the LP
+    says what each start ran into, and that the bounds are not proved infeasible."""
     pr = bh.problem
-    with pytest.raises(InfeasibleSpecError, match="rad/s"):
+    with pytest.raises(lp.LoopNotFoundError, match="not proved infeasible") as err:
         lp.linear_program(pr.bounds, pr.nominal, u_contour=pr.u_contour, corner_decades=5.0,
-                          initial=bh.published_controller, max_iterations=3)
+                          initial=bh.published_controller, max_iterations=3, restarts=2)
+    assert not isinstance(err.value, InfeasibleSpecError)
+    assert "From the given initial controller" in str(err.value) and "rad/s" in str(err.value)
     with pytest.raises(ValueError, match="slope_max_db"):
         lp.linear_program(pr.bounds, pr.nominal, slope_max_db=10.0, initial=bh.published_controller)
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e6, 1e-6])
+def test_truly_infeasible_bounds_are_proved_so(scale):
+    """|S| ≤ 0.01 at ω needs |L| ≥ 40 dB at every phase; |K S| ≤ 0.1/|P| at 2ω caps |L| below −19 dB
+    at every phase: 59 dB in a third of a decade, more than the slope limit (40 dB/decade) allows.
+    The LP reports it as infeasible, by the gain-only relaxation, at any time scale (ω = scale)."""
+    plant = qftedu.UncertainPlant(lambda s, k, a: k * a / (s * (s + a)), nominal=dict(k=scale, a=scale),
+                                  k=(scale, 2 * scale), a=(scale, 2 * scale))
+    w1, w2 = scale, 2 * scale
+    B = qftedu.bounds.combine(qftedu.bounds.sensitivity(plant.template([w1], n=4), 0.01),
+                              qftedu.bounds.control_effort(plant.template([w2], n=4), 0.1 / abs(plant.tf()(2j * scale))))
+    floor, _ = lp.gain_envelope_db(B, 0)
+    _, ceiling = lp.gain_envelope_db(B, 1)
+    assert floor > 39.0 and ceiling < -18.0          # the envelopes: independent of the phase
+    with pytest.raises(InfeasibleSpecError, match="any loop within the realisability limits"):
+        lp.linear_program(B, plant.tf())
+    # the same bounds a decade apart leave room (59 dB over 1.3 decades < 40 dB/decade): not proved
+    B2 = qftedu.bounds.combine(qftedu.bounds.sensitivity(plant.template([w1], n=4), 0.01),
+                               qftedu.bounds.control_effort(plant.template([20 * scale], n=4),
+                                                            0.1 / abs(plant.tf()(20j * scale))))
+    model = lp.LPModel(B2, plant.tf(), lp.default_grid(B2), 0, 1, 40.0, 0.3)
+    assert lp.proved_infeasible(model) is None
+
+
+def test_the_gain_envelope_against_the_bands():
+    """Every gain the bounds allow at a grid phase lies inside the envelope, and the envelope's
+    floor and ceiling are each reached at some phase (within the grid step's allowance)."""
+    B = bh.problem.bounds
+    for i in range(0, B.w.size, 7):
+        floor, ceiling = lp.gain_envelope_db(B, i)
+        m = np.linspace(-120, 120, 2401)
+        for j in range(0, B.phases.size, 5):
+            lo, hi = B.lo[i][j], B.hi[i][j]
+            ok = ~np.any((lo[None, :] < m[:, None]) & (m[:, None] < hi[None, :]), axis=1)
+            assert np.all(m[ok] >= floor - 1e-9) and np.all(m[ok] <= ceiling + 1e-9)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: qftedu.Problem(bh.plant, bh.frequencies, margin=bh.margin, tracking=(bh.tracking_upper, bh.tracking_lower),
+                           n=16),
+    lambda: qftedu.Problem(bh.plant, bh.frequencies, margin=bh.margin, tracking=(bh.tracking_upper, bh.tracking_lower),
+                           template_method="grid", n=10, margin_frequencies=bh.margin_frequencies),
+], ids=["no margin frequencies", "10x10 grid"])
+def test_other_set_ups_of_bryant_halikias_are_solved(make):
+    """The set-ups on which the first start (the PID optimum) failed: the LP restarts and meets every
+    bound it was given (checked exactly), with a stable nominal loop (roots)."""
+    pr = make()
+    d = lp.linear_program(pr.bounds, pr.nominal, u_contour=pr.u_contour, full_output=True)
+    B = lp.with_u_contour(pr.bounds, pr.u_contour)
+    assert B.satisfied(qftedu.systems.frequency_response(d.K * pr.nominal, B.w)).all()
+    L = d.K * pr.nominal
+    assert np.all(np.roots(np.polyadd(L.num[0][0], L.den[0][0])).real < 0)
+    assert d.start
 
 
 def test_non_minimum_phase_plant(s):

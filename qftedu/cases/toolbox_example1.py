@@ -1,4 +1,4 @@
-"""The Terasoft QFT toolbox's example 1 (``qftex1``, Borghesani, Chait & Yaniv), its plant and cases.
+"""The Terasoft QFT toolbox's example 1 (``qftex1``, Borghesani, Chait & Yaniv): its plant, cases and problem.
 
 P(s) = k/((s + a)(s + b)), k ∈ [1, 10], a ∈ [1, 5], b ∈ [20, 30]. The toolbox builds its template
 from 40 cases: 10 points along each of four edges of the box (k = 10, b = 20 and k = 1, b = 30 with
@@ -38,3 +38,32 @@ def template(w, per_edge: int = 10):
     """The template of the toolbox's cases at frequencies ``w`` (rad/s), nominal in column 0; it
     records the plant, so bounds computed from it confirm their gaps on denser templates."""
     return plant._template(np.atleast_1d(np.asarray(w, dtype=float)), cases(per_edge))
+
+
+# ---- the toolbox's whole problem (its demo ``qftex1``): a benchmark of qftedu.design ----
+import control  # noqa: E402
+
+from ..problem import Problem  # noqa: E402
+
+__all__ += ["frequencies", "output_disturbance", "input_disturbance", "problem", "published_controller",
+            "published_high_frequency_gain", "published_proper_controller"]
+
+_s = control.tf("s")
+#: The toolbox's design frequencies, rad/s.
+frequencies = np.array([0.1, 5.0, 10.0, 100.0])
+#: Output disturbance rejection |Y/D| = |S| ≤ |W_2| for ω ≤ 10 rad/s (the toolbox's spec 2).
+output_disturbance = 0.02 * (_s ** 3 + 64 * _s ** 2 + 748 * _s + 2400) / (_s ** 2 + 14.4 * _s + 169)
+#: Input disturbance rejection |Y/V| = |P S| ≤ 0.01 for ω ≤ 50 rad/s (the toolbox's spec 3; its
+#: bounds at 0.1, 5 and 10 rad/s).
+input_disturbance = 0.01
+#: The problem: the margin at the four frequencies, the disturbance specs where the toolbox imposes
+#: them; templates from 10 points on every edge of the box (the toolbox used 10 on four of them).
+problem = Problem(plant, frequencies, margin=margin, sensitivity=output_disturbance,
+                  input_disturbance=input_disturbance, max_frequency={"sensitivity": 10.0, "input_disturbance": 50.0},
+                  n=10)
+#: The toolbox's strictly proper design G(s) = 379 (s/42 + 1)/(s²/247² + s/247 + 1).
+published_controller = 379 * (_s / 42 + 1) / (_s ** 2 / 247 ** 2 + _s / 247 + 1)
+#: Its high-frequency gain: G(s) ≈ k/s with k = 379·247²/42.
+published_high_frequency_gain = 379 * 247 ** 2 / 42
+#: The toolbox's proper alternative G(s) = 379 (s/42 + 1)/(s/165 + 1) (G(∞) = 379·165/42).
+published_proper_controller = 379 * (_s / 42 + 1) / (_s / 165 + 1)

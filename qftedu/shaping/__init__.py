@@ -3,9 +3,9 @@
 from .elements import (Element, complex_pole, complex_zero, controller, gain, integrator, lag, lead,
                        notch, real_pole, real_zero, response)
 from .fixed import FixedStructureResult, fixed_structure
-from .lp import LPDesign, LPModel, LPSolution, linear_program, solve_lp
+from .lp import LoopNotFoundError, LPDesign, LPModel, LPSolution, linear_program, solve_lp
 from .realise import fit_minimum_phase
 
 __all__ = ["Element", "gain", "integrator", "real_pole", "real_zero", "lead", "lag", "complex_pole",
            "complex_zero", "notch", "controller", "response", "fixed_structure", "FixedStructureResult",
-           "linear_program", "solve_lp", "LPModel", "LPSolution", "LPDesign", "fit_minimum_phase"]
+           "linear_program", "solve_lp", "LoopNotFoundError", "LPModel", "LPSolution", "LPDesign", "fit_minimum_phase"]

@@ -331,8 +331,9 @@ def u_contour_at(u_contour, w):
     from ..bounds import BoundSet
 
     w = np.atleast_1d(np.asarray(w, dtype=float))
+    bands = None if u_contour._bands is None else (lambda i, ph: u_contour._bands(0, ph))   # off the grid too
     return BoundSet("u-contour", w, u_contour.phases, [u_contour.lo[0]] * w.size, [u_contour.hi[0]] * w.size,
-                    lambda i, L0: u_contour._direct(0, L0))
+                    lambda i, L0: u_contour._direct(0, L0), bands=bands)
 
 
 def _search_u(st, bounds, u, P0, phase_step_deg, phase_frequencies, candidates, refine):

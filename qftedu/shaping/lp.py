@@ -44,7 +44,7 @@ from .fixed import u_contour_at
 from .realise import fit_minimum_phase
 
 __all__ = ["linear_program", "solve_lp", "LPModel", "LPSolution", "LPDesign", "linearise", "default_grid",
-           "with_u_contour"]
+           "with_u_contour", "LoopNotFoundError", "gain_envelope_db", "proved_infeasible"]
 
 _LN = np.log(10.0) / 20.0
 
@@ -207,12 +207,15 @@ class LPModel:
 
     Parameters as for :func:`linear_program`; ``tail_low``/``tail_high`` (rad/s) are where the
     type and relative-degree slopes begin (default a decade below the lowest bound frequency, and
-    the highest bound frequency).
+    the highest bound frequency). With ``peak_from`` (rad/s) the objective is the peak of
+    |K(jω)|·ω^r over the grid from there up, not the asymptote k (see ``objective`` of
+    :func:`linear_program`).
     """
 
     def __init__(self, bounds, nominal, grid, integrators, relative_degree, slope_max_db, corner_decades,
-                 tail_low=None, tail_high=None):
+                 tail_low=None, tail_high=None, peak_from=None):
         self.bounds, self.grid = bounds, _check_grid(grid, bounds)
+        self.peak_from = peak_from
         self.t = _checks.integer(integrators, "integrators")
         self.r = _checks.integer(relative_degree, "relative_degree")
         slope_max_db = _checks.real(slope_max_db, "slope_max_db (dB/decade)")
@@ -307,6 +310,18 @@ class LPModel:
         c[n:n + 2 * nw] = slack_cost
         c[n + 2 * nw:] = smoothing
         bnds = [(-400.0, 400.0)] * n + [(0.0, None)] * (nv - n)
+        peak = self.peak_from is not None and weights is None
+        if peak:   # minimise z ≥ g_j + 20 r log10 ω_j (the peak of |K|·ω^r) over the grid from peak_from up
+            above = self.grid >= self.peak_from
+            P = np.zeros((int(above.sum()), nv + 1))
+            P[np.arange(P.shape[0]), np.flatnonzero(above)] = 1.0
+            P[:, -1] = -1.0
+            A_ub = np.vstack([np.hstack([A_ub, np.zeros((A_ub.shape[0], 1))]), P])
+            b_ub = np.concatenate([b_ub, -20.0 * self.r * np.log10(self.grid[above])])
+            A_eq = None if A_eq is None else np.hstack([A_eq, np.zeros((A_eq.shape[0], 1))])
+            c = np.append(c, 1.0)
+            c[n - 1] = 0.0
+            bnds.append((None, None))
         res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=self.b_eq if A_eq is not None else None,
                       bounds=bnds, method="highs")
         if res.status != 0:   # with elastic bounds and windows only the realisability rows can conflict
@@ -314,7 +329,8 @@ class LPModel:
                              "check the grid, the slope limits and the tails")
         g, slack = res.x[:n], res.x[n:n + nw] + res.x[n + nw:n + 2 * nw] / 10   # degrees count a tenth
         m, phi = self.loop(g)
-        return LPSolution(self.grid, g, m, phi, used, slack, float(g[-1] + self.hf_offset),
+        objective = float(res.x[-1]) if peak else float(g[-1] + self.hf_offset)
+        return LPSolution(self.grid, g, m, phi, used, slack, objective,
                           self.Cgrid @ g + self.phase0_grid)
 
 
@@ -337,13 +353,16 @@ def solve_lp(bounds, nominal, windows, grid=None, m_ref=None, integrators: int =
 @dataclass
 class LPDesign:
     """The outcome of :func:`linear_program`: the realised controller ``K``, the final LP solution,
-    the rational fit, the number of LP solves, and the history of objectives (dB)."""
+    the rational fit, the number of LP solves, the history of objectives (dB), the start it came
+    from and what the starts before it ran into."""
 
     K: control.TransferFunction
     solution: LPSolution
     fit: object
     iterations: int
     history: list = field(default_factory=list)
+    start: str = ""                                   # the start that led to it
+    failures: list = field(default_factory=list)      # what the starts tried before it ran into
 
     @property
     def high_frequency_gain(self) -> float:
@@ -352,18 +371,81 @@ class LPDesign:
         return float(num[0] / den[0])
 
 
-def _initial_controller(bounds, P0, u_contour, relative_degree, top):
-    """A first loop to centre the windows on: the fixed-structure PID optimum (chapter 08) with
-    roll-off poles a decade above the highest bound frequency, for the controller's relative degree;
-    a constant gain (0 dB loop at the middle frequency) if no PID meets the bounds."""
+class LoopNotFoundError(ValueError):
+    """No start of :func:`linear_program` found a loop meeting the bounds, and the bounds are not
+    proved infeasible: another start, wider windows or other realisability limits may succeed."""
+
+
+def _starts(bounds, P0, u_contour, relative_degree, top, initial):
+    """The loops :func:`linear_program` starts from, in order, as (name, thunk → controller):
+    ``initial`` if given; the fixed-structure PID optimum (chapter 08) with roll-off poles a decade
+    above the highest bound frequency, for the controller's relative degree; constant gains whose
+    loop crosses 0 dB at the middle, the lowest and the highest bound frequency (their phases are
+    the plant's, so their windows lie elsewhere on the chart)."""
     from .fixed import fixed_structure
 
-    try:
+    def pid():
         K = fixed_structure(bounds, P0, "pid", u_contour=u_contour).K
         return K * control.tf([1.0], [1.0 / (10 * top), 1.0]) ** (relative_degree + 1)
-    except ValueError:
-        wm = np.sqrt(bounds.w.min() * bounds.w.max())
-        return control.tf([1.0 / abs(frequency_response(P0, [wm])[0])], [1.0])
+
+    def gain_at(w0):
+        return lambda: control.tf([1.0 / abs(frequency_response(P0, [w0])[0])], [1.0])
+
+    out = [] if initial is None else [("the given initial controller", lambda: initial)]
+    out.append(("the PID optimum", pid))
+    w_lo, w_hi = bounds.w.min(), bounds.w.max()
+    for name, w0 in (("middle", np.sqrt(w_lo * w_hi)), ("lowest", w_lo), ("highest", w_hi)):
+        out.append((f"a constant gain crossing at the {name} bound frequency ({w0:.4g} rad/s)", gain_at(w0)))
+    return out
+
+
+def gain_envelope_db(bounds, i: int):
+    """(floor, ceiling), dB: at frequency ``i`` every loop gain allowed at *any* phase lies in
+    [floor, ceiling]. The floor is the lowest, over the grid phases, of the top of the band that reaches
+    down to zero gain (−∞ where some phase has none); the ceiling the highest bottom of a band that
+    reaches up to infinite gain (+∞ where some phase has none). Each is widened by the largest step
+    of its curve between neighbouring grid phases, for the phases between them."""
+    lo, hi = bounds.lo[i], bounds.hi[i]
+    with np.errstate(invalid="ignore"):
+        f = np.where(np.isneginf(lo), hi, -np.inf).max(axis=1, initial=-np.inf)
+        c = np.where(np.isposinf(hi), lo, np.inf).min(axis=1, initial=np.inf)
+
+    def step(y):
+        fin = np.isfinite(y[1:]) & np.isfinite(y[:-1])
+        return float(np.abs(np.diff(y))[fin].max()) if fin.any() else 0.0
+
+    floor = -np.inf if np.isneginf(f).any() else float(f.min()) - step(f)
+    ceiling = np.inf if np.isposinf(c).any() else float(c.max()) + step(c)
+    return floor, ceiling
+
+
+def proved_infeasible(model, tol_db: float = 1e-6):
+    """Whether no loop within the LP's realisability limits (slopes, corners, tails) can meet the
+    bounds of ``model`` (an :class:`LPModel`) at any phases: the gain-only relaxation, where each
+    bound frequency keeps only its :func:`gain_envelope_db`, is solved with elastic slack. Returns
+    ``None`` if the relaxation is feasible (nothing proved), else ``(frequencies rad/s, slack dB)``
+    of the bound frequencies whose envelope cannot be reached."""
+    b, n, nw = model.bounds, model.grid.size, model.bounds.w.size
+    env = np.array([gain_envelope_db(b, i) for i in range(nw)])
+    rows, rhs, cols = [], [], []
+    for i in range(nw):
+        for sign, edge in ((-1.0, env[i, 0]), (1.0, env[i, 1])):
+            if np.isfinite(edge):     # m_i ≥ floor: −E g − s ≤ P − floor;  m_i ≤ ceiling: E g − s ≤ ceiling − P
+                rows.append(np.concatenate([sign * model.E[i], -np.eye(nw)[i]]))
+                rhs.append(sign * (edge - model.P_db[i]))
+    if not rows:
+        return None
+    A_real = np.hstack([model.A_real, np.zeros((model.A_real.shape[0], nw))])
+    A_eq = np.hstack([model.A_eq, np.zeros((model.A_eq.shape[0], nw))]) if model.A_eq.size else None
+    c = np.concatenate([np.zeros(n), np.ones(nw)])
+    res = linprog(c, A_ub=np.vstack([np.vstack(rows), A_real]), b_ub=np.concatenate([rhs, model.b_real]),
+                  A_eq=A_eq, b_eq=model.b_eq if A_eq is not None else None,
+                  bounds=[(-400.0, 400.0)] * n + [(0.0, None)] * nw, method="highs")
+    if res.status != 0:
+        raise ValueError(f"the gain-only relaxation failed: {res.message}")
+    slack = res.x[n:]
+    bad = slack > tol_db
+    return (b.w[bad], slack[bad]) if bad.any() else None
 
 
 def _sequential_lp(model, m_ref, phi_ref, half, offsets, dilation, weights, max_iterations, history):
@@ -389,72 +471,38 @@ def _sequential_lp(model, m_ref, phi_ref, half, offsets, dilation, weights, max_
     return (best if best is not None else sol), k + 1
 
 
-def linear_program(bounds, nominal, grid=None, integrators: int = 0, relative_degree: int = 1,
-                   u_contour=None, slope_max_db: float = 40.0, corner_decades: float = 0.3,
-                   window_deg: float = 20.0, initial=None, weights=None, max_iterations: int = 60,
-                   max_order: int = 12, clearance=(0.2, 3.0), full_output: bool = False):
-    """A controller by LP loop shaping: the least high-frequency gain meeting every bound.
+def _listed(w, most: int = 6) -> str:
+    """Frequencies (rad/s) for a message: the first ``most``, then how many more."""
+    w = np.asarray(w, dtype=float)
+    head = ", ".join(f"{x:.4g}" for x in w[:most])
+    return head + (f" and {w.size - most} more" if w.size > most else "")
 
-    Parameters
-    ----------
-    bounds : BoundSet at the bound frequencies (e.g. ``Problem.bounds``).
-    nominal : the nominal plant P0 (TransferFunction; its phase is taken exactly, so right-half-plane
-        zeros and poles are allowed — but the LP does not count encirclements: for an unstable
-        plant the result is checked by the Nichols rule and an error says so if it is unstable).
-    grid : the log-gain grid (rad/s); default 200 points from 100× below to 100× above the bounds.
-    integrators, relative_degree : the controller's type and its poles minus zeros.
-    u_contour : the U-contour (``Problem.u_contour``), imposed at 10 frequencies between the highest
-        bound frequency and the top of the grid.
-    slope_max_db, corner_decades : realisability: |slope| ≤ slope_max_db dB/decade, and the slope
-        changes by at most 20 dB/decade per ``corner_decades`` decades.
-    window_deg : initial width of the phase windows (degrees), centred on the initial loop.
-    initial : an initial controller (TransferFunction) whose loop centres the first windows
-        (default: the fixed-structure PID optimum of :func:`~qftedu.shaping.fixed_structure`, rolled
-        off a decade above the bounds; a constant gain if there is none).
-    weights : objective weights on the grid's log-gains (default: the gain at the top of the grid).
-    max_order : the highest order of the rational realisation.
-    clearance : (dB, degrees) by which the LP keeps the loop clear of the bounds, room for the
-        realisation's errors; where the realised K still misses a bound, its clearance grows.
-    full_output : return an :class:`LPDesign` instead of K alone.
 
-    Returns the controller K (a TransferFunction), or an :class:`LPDesign`.
-    Raises :class:`~qftedu.bounds.InfeasibleSpecError` naming the bound frequencies that cannot be
-    met, and ``ValueError`` if the realised loop is not stable.
-    """
-    P0 = nominal
-    as_siso(P0, "nominal")
-    top = bounds.w.max()      # above it the controller's slope is its relative degree's
-    bounds_in = bounds
-    window_deg = _checks.real(window_deg, "window_deg (degrees)", positive=True)
-    max_iterations = _checks.integer(max_iterations, "max_iterations", minimum=1)
-    max_order = _checks.integer(max_order, "max_order", minimum=1)
-    try:
-        c_db, c_deg = clearance
-    except (TypeError, ValueError):
-        raise ValueError(f"clearance must be a pair (dB, degrees), got {clearance!r}") from None
-    clearance = (_checks.real(c_db, "clearance dB", nonnegative=True), _checks.real(c_deg, "clearance degrees", nonnegative=True))
-    bounds = with_u_contour(bounds, u_contour, grid)
-    grid = _check_grid(grid, bounds)
-    model = LPModel(bounds, P0, grid, integrators, relative_degree, slope_max_db, corner_decades, tail_high=top)
-    w, nw = bounds.w, bounds.w.size
-    if initial is None:
-        initial = _initial_controller(bounds_in, P0, u_contour, relative_degree, top)
+class _StartFailed(Exception):
+    """One start of :func:`linear_program` failed (the message says how)."""
+
+
+def _shape_from(model, bounds, P0, initial, half, clearance, weights, max_iterations, max_order, integrators,
+                relative_degree, history):
+    """The sequential LP and its realisation from the loop of ``initial``: the :class:`LPDesign`, or
+    :class:`_StartFailed` saying where the bounds needed slack or the realisation missed."""
+    w, grid = bounds.w, model.grid
     L_init = initial * P0
     m_ref = 20 * np.log10(np.abs(frequency_response(L_init, w)))
     phi_ref = phase_deg(L_init, w)
-    half = np.full(nw, window_deg / 2)
-    offsets, dilation = np.full(nw, float(clearance[0])), np.full(nw, float(clearance[1]))
-    history, best, solves = [], None, 0
-    for round_ in range(6):     # realisation rounds
-        sol, n_solves = _sequential_lp(model, m_ref, phi_ref, half.copy(), offsets, dilation, weights,
-                                       max_iterations, history)
+    offsets, dilation = np.full(w.size, float(clearance[0])), np.full(w.size, float(clearance[1]))
+    solves = 0
+    for _ in range(6):     # realisation rounds
+        try:
+            sol, n_solves = _sequential_lp(model, m_ref, phi_ref, half.copy(), offsets, dilation, weights,
+                                           max_iterations, history)
+        except ValueError as err:     # HiGHS gave up on one LP of the sequence
+            raise _StartFailed(str(err)) from None
         solves += n_solves
         infeasible = sol.slack_db > 1e-6
         if infeasible.any():
-            raise InfeasibleSpecError(
-                "the LP cannot meet the bounds at " + ", ".join(f"{x:g}" for x in w[infeasible]) + " rad/s "
-                f"(needing {sol.slack_db[infeasible].max():.2g} dB more) with the realisability limits "
-                f"(slope ≤ {slope_max_db:g} dB/decade, corners over {corner_decades:g} decades)")
+            raise _StartFailed("the LP needed slack at " + _listed(w[infeasible])
+                               + f" rad/s (up to {sol.slack_db[infeasible].max():.2g} dB)")
         # fit the grid and, ten times as heavily, the bound frequencies (where the loop meets the bounds)
         on_w = np.isin(grid, w)   # a grid point at a bound frequency: keep the bound frequency's row
         wf = np.concatenate([grid[~on_w], w])
@@ -467,21 +515,134 @@ def linear_program(bounds, nominal, grid=None, integrators: int = 0, relative_de
         K = fit.K
         L0 = frequency_response(K * P0, w)
         ok = bounds.satisfied(L0)
-        best = LPDesign(K, sol, fit, solves, history)
         if ok.all():
-            break
+            return LPDesign(K, sol, fit, solves, history)
         # where the realisation misses, leave it room: the miss in dB, and its phase error
         miss = -np.minimum(bounds.clearance_db(L0), 0)
         phase_err = np.abs(((phase_deg(K * P0, w) - sol.loop_deg + 180) % 360) - 180)
         offsets = np.where(ok, offsets, offsets + np.minimum(np.maximum(miss, 0.05), 1.0))
         dilation = np.where(ok, dilation, np.maximum(dilation + 1.0, 1.5 * phase_err))
         m_ref, phi_ref = sol.loop_db, sol.loop_deg
-    else:
-        bad = w[~ok]
-        raise ValueError("the realised controller still misses the bounds at " + ", ".join(f"{x:g}" for x in bad)
-                         + " rad/s after five rounds of tightening; raise max_order or corner_decades")
-    if not stability.is_stable(best.K * P0):
-        raise ValueError("the LP controller meets every bound but its nominal closed loop is unstable: the LP "
-                         "shapes gain and phase, not encirclements; start from an `initial` controller that "
-                         "stabilises the nominal plant")
-    return best if full_output else best.K
+    raise _StartFailed("the realised controller still missed the bounds at " + _listed(w[~ok])
+                       + " rad/s after five rounds of tightening (raise max_order or corner_decades)")
+
+
+def linear_program(bounds, nominal, grid=None, integrators: int = 0, relative_degree: int = 1,
+                   u_contour=None, slope_max_db: float = 40.0, corner_decades: float = 0.3,
+                   window_deg: float = 20.0, initial=None, weights=None, max_iterations: int = 60,
+                   max_order: int = 12, clearance=(0.2, 3.0), restarts: int = 5, all_starts: bool = False,
+                   tail_from=None, objective: str = "asymptote", peak_from=None, full_output: bool = False):
+    """A controller by LP loop shaping: the least high-frequency gain meeting every bound.
+
+    Parameters
+    ----------
+    bounds : BoundSet at the bound frequencies (e.g. ``Problem.bounds``).
+    nominal : the nominal plant P0 (TransferFunction; its phase is taken exactly, so right-half-plane
+        zeros and poles are allowed — but the LP does not count encirclements: every result is
+        checked by the Nichols rule, and a start whose loop is unstable counts as failed).
+    grid : the log-gain grid (rad/s); default 200 points from 100× below to 100× above the bounds.
+    integrators, relative_degree : the controller's type and its poles minus zeros.
+    u_contour : the U-contour (``Problem.u_contour``), imposed at 10 frequencies between the highest
+        bound frequency and the top of the grid.
+    slope_max_db, corner_decades : realisability: |slope| ≤ slope_max_db dB/decade, and the slope
+        changes by at most 20 dB/decade per ``corner_decades`` decades.
+    window_deg : initial width of the phase windows (degrees), centred on the starting loop.
+    initial : a controller (TransferFunction) whose loop centres the first windows. It is tried
+        first; then the other starts (see ``restarts``).
+    weights : objective weights on the grid's log-gains (default: the gain at the top of the grid).
+    max_order : the highest order of the rational realisation.
+    clearance : (dB, degrees) by which the LP keeps the loop clear of the bounds, room for the
+        realisation's errors; where the realised K still misses a bound, its clearance grows.
+    restarts : how many starting loops to try, in order: ``initial`` if given, the fixed-structure
+        PID optimum of :func:`~qftedu.shaping.fixed_structure` (rolled off a decade above the
+        bounds), and constant gains crossing 0 dB at the middle, lowest and highest bound frequency.
+        The sequential LP is local: a start whose windows lie on the wrong side of a bound, or whose
+        loop ends unstable, fails where another succeeds.
+    all_starts : try every start and return the least high-frequency gain (default: the first
+        start that succeeds).
+    tail_from : the frequency (rad/s) above which the controller's slope is its relative degree's
+        (default: the highest bound frequency). Raise it where the family's loops cross over above
+        the bounds (a large template at high frequency): the controller may then keep its phase
+        lead up there, under the U-contour. It must lie below the top of the grid.
+    objective : ``"asymptote"`` minimises k in K ≈ k/s^r (Bryant & Halikias's objective, the gain
+        at the top of the grid); ``"peak"`` minimises the largest |K(jω)|·ω^r above the highest
+        bound frequency (or above ``peak_from``, rad/s), which is k for a curve that rolls off
+        monotonically but also counts a hump the asymptote does not see (the gain sensor noise
+        meets above the bandwidth).
+    full_output : return an :class:`LPDesign` instead of K alone.
+
+    Returns the controller K (a TransferFunction), or an :class:`LPDesign`.
+    When no start succeeds, raises :class:`~qftedu.bounds.InfeasibleSpecError` if the bounds are
+    *proved* infeasible — no loop within the realisability limits reaches the gains the bounds
+    leave at any phase (:func:`proved_infeasible`) — naming those frequencies; otherwise
+    :class:`LoopNotFoundError`, saying what each start ran into.
+    """
+    P0 = nominal
+    as_siso(P0, "nominal")
+    top = bounds.w.max()      # above it the controller's slope is its relative degree's
+    bounds_in = bounds
+    window_deg = _checks.real(window_deg, "window_deg (degrees)", positive=True)
+    max_iterations = _checks.integer(max_iterations, "max_iterations", minimum=1)
+    max_order = _checks.integer(max_order, "max_order", minimum=1)
+    restarts = _checks.integer(restarts, "restarts", minimum=1)
+    try:
+        c_db, c_deg = clearance
+    except (TypeError, ValueError):
+        raise ValueError(f"clearance must be a pair (dB, degrees), got {clearance!r}") from None
+    clearance = (_checks.real(c_db, "clearance dB", nonnegative=True), _checks.real(c_deg, "clearance degrees", nonnegative=True))
+    bounds = with_u_contour(bounds, u_contour, grid)
+    grid = _check_grid(grid, bounds)
+    if tail_from is not None:
+        top = _checks.real(tail_from, "tail_from (rad/s)", positive=True)
+        if top >= grid[-1]:
+            raise ValueError(f"tail_from = {top:g} rad/s must lie below the top of the grid ({grid[-1]:g} rad/s)")
+    if objective not in ("asymptote", "peak"):
+        raise ValueError(f"objective must be 'asymptote' or 'peak', got {objective!r}")
+    model = LPModel(bounds, P0, grid, integrators, relative_degree, slope_max_db, corner_decades, tail_high=top,
+                    peak_from=None if objective != "peak" else (
+                        top if peak_from is None else _checks.real(peak_from, "peak_from (rad/s)", positive=True)))
+    half = np.full(bounds.w.size, window_deg / 2)
+    found, failures, history, solves = [], [], [], 0
+    for name, make in _starts(bounds_in, P0, u_contour, relative_degree, top, initial)[:restarts]:
+        try:
+            K0 = make()
+        except ValueError as err:
+            failures.append(f"{name}: none ({err})")
+            continue
+        try:
+            d = _shape_from(model, bounds, P0, K0, half, clearance, weights, max_iterations, max_order,
+                            integrators, relative_degree, history)
+        except _StartFailed as err:
+            failures.append(f"from {name}, {err}")
+            continue
+        solves += d.iterations
+        try:
+            stable = stability.is_stable(d.K * P0)
+        except ValueError as err:    # e.g. a loop through the critical point: no design either
+            failures.append(f"from {name}, the nominal loop's stability is undecided ({err})")
+            continue
+        if not stable:
+            failures.append(f"from {name}, the controller met every bound but its nominal closed loop is unstable "
+                            "(the LP shapes gain and phase, not encirclements)")
+            continue
+        d.start = name
+        found.append(d)
+        if not all_starts:
+            break
+    if found:
+        best = min(found, key=lambda d: d.solution.objective_db)
+        best.iterations, best.history, best.failures = len(history), history, failures
+        return best if full_output else best.K
+    limits = f"slope ≤ {slope_max_db:g} dB/decade, corners over {corner_decades:g} decades"
+    proof = proved_infeasible(model)
+    if proof is not None:
+        w_bad, slack = proof
+        raise InfeasibleSpecError(
+            "the bounds cannot be met at " + _listed(w_bad) + " rad/s by any loop within the "
+            f"realisability limits ({limits}): even at its best phases the loop would need {slack.max():.2g} dB more "
+            "(proved by the gain-only relaxation)")
+    tried = "; ".join(failures)
+    raise LoopNotFoundError(
+        f"no loop found from {len(failures)} start{'s' if len(failures) > 1 else ''} ({limits}); the bounds are "
+        f"not proved infeasible. {tried[:1].upper() + tried[1:]}. Try another `initial` controller, sharper corners "
+        "(a smaller `corner_decades`) or a larger `max_order`")

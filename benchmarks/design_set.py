@@ -1,0 +1,85 @@
+"""qftedu.design on its benchmark set (qftedu.cases.benchmarks) and on random well-posed problems
+(qftedu.cases.random_problems): per problem, the time to design, the high-frequency gain against the
+published (or the course's manual) controller's, and the validation's worst excess of ours and of
+theirs; for the random problems, the share designed and validated.
+
+Usage: python benchmarks/design_set.py [--seeds N] [NAME ...]   (writes benchmarks/design_set.json)
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _worst(report) -> float:
+    return max(r[1] for r in report.rows)
+
+
+def measure(names=None, seeds: int = 20) -> dict:
+    """{"problems": [...], "random": {...}}: see the module."""
+    import qftedu
+    from qftedu.analysis import validate
+    from qftedu.automatic import high_frequency_gain
+    from qftedu.cases.benchmarks import benchmarks
+    from qftedu.cases.random_problems import random_problem
+
+    rows = []
+    for b in benchmarks(names):
+        published = validate(b.problem, b.published)
+        t = time.perf_counter()
+        try:
+            d = qftedu.design(b.problem, relative_degree=b.relative_degree, prefilter=b.prefilter, progress=False)
+            ours = dict(k=d.high_frequency_gain, asymptote=high_frequency_gain(d.K)[0], worst_db=_worst(d.report),
+                        method=d.method, rounds=d.rounds, prefilter=d.F is not None)
+        except qftedu.DesignError as err:
+            ours = dict(k=None, error=str(err).split("\n")[0])
+        k_pub = b.published_high_frequency_gain
+        rows.append(dict(name=b.name, seconds=time.perf_counter() - t, published_k=k_pub,
+                         published_worst_db=_worst(published), published_validated=published.ok,
+                         relative_degree=b.relative_degree, source=b.source,
+                         ratio=None if ours["k"] is None else ours["k"] / k_pub, **ours))
+        print(f"  {b.name}: {rows[-1]['seconds']:.0f} s", flush=True)
+    ok, times, failures = 0, [], []
+    for seed in range(seeds):
+        rp = random_problem(seed)
+        t = time.perf_counter()
+        try:
+            d = qftedu.design(rp.problem, progress=False)
+            ok += bool(d.report.ok)
+        except qftedu.DesignError as err:
+            failures.append(dict(seed=seed, problem=rp.description, error=str(err).split("\n")[0]))
+        times.append(time.perf_counter() - t)
+    return {"problems": rows, "random": dict(seeds=seeds, designed=ok, success_pct=100.0 * ok / max(seeds, 1),
+                                             mean_s=sum(times) / max(len(times), 1), failures=failures)}
+
+
+def table(result) -> str:
+    lines = [f"{'problem':<40s} {'time s':>7s} {'k ours':>11s} {'k published':>12s} {'ratio':>6s} "
+             f"{'worst dB':>9s} {'theirs dB':>9s}  method"]
+    for r in result["problems"]:
+        k = f"{r['k']:11.4g}" if r["k"] is not None else f"{'none':>11s}"
+        ratio = f"{r['ratio']:6.3f}" if r["ratio"] is not None else f"{'—':>6s}"
+        worst = f"{r['worst_db']:+9.3f}" if r["k"] is not None else f"{'—':>9s}"
+        lines.append(f"{r['name']:<40s} {r['seconds']:7.1f} {k} {r['published_k']:12.4g} {ratio} {worst} "
+                     f"{r['published_worst_db']:+9.3f}  {r.get('method', r.get('error', ''))}")
+    rnd = result["random"]
+    lines.append(f"random well-posed problems: {rnd['designed']} of {rnd['seeds']} designed and validated "
+                 f"({rnd['success_pct']:.0f} %), {rnd['mean_s']:.1f} s each on average")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(ROOT))
+    args = sys.argv[1:]
+    seeds = 20
+    if "--seeds" in args:
+        i = args.index("--seeds")
+        seeds = int(args[i + 1])
+        del args[i:i + 2]
+    result = measure(args or None, seeds)
+    print(table(result))
+    (ROOT / "benchmarks" / "design_set.json").write_text(json.dumps(result, indent=2) + "\n")
