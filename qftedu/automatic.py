@@ -33,6 +33,7 @@ validated with it. Nothing that fails validation is returned: if no candidate pa
 """
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass, field
 
@@ -194,7 +195,8 @@ class Design:
 
 class _Progress:
     """A progress bar (ipywidgets) shown in a notebook once a run has taken more than ``after``
-    seconds; silent elsewhere. ``step(text)`` advances it."""
+    seconds; silent elsewhere (scripts, tests, and a notebook rendered as a static page with
+    ``QFTEDU_BACKEND`` set). ``step(text)`` advances it."""
 
     def __init__(self, total: int, enabled, after: float = 1.5):
         self.total, self.done, self.t0, self.after, self.bar = max(total, 1), 0, time.perf_counter(), after, None
@@ -203,7 +205,8 @@ class _Progress:
                 from IPython import get_ipython
 
                 ip = get_ipython()
-                enabled = ip is not None and getattr(ip, "kernel", None) is not None
+                enabled = (ip is not None and getattr(ip, "kernel", None) is not None
+                           and os.environ.get("QFTEDU_BACKEND", "widget") == "widget")   # not on a static page
             except ImportError:   # pragma: no cover - IPython is a dependency
                 enabled = False
         self.enabled = bool(enabled)

@@ -153,6 +153,15 @@ def _image_of(artists, renderer):
     return covered, src[:, :3], src[:, 3:] / 255.0
 
 
+#: Two numbers within this relative distance are one value rounded differently (in its last place).
+ROUNDING = 1e-12
+
+
+def same_number(a: float, b: float) -> bool:
+    """Whether ``a`` and ``b`` are one number up to rounding in the last places (:data:`ROUNDING`)."""
+    return abs(a - b) <= ROUNDING * max(abs(a), abs(b))
+
+
 def _rounding(change) -> bool:
     """Whether a control's new value is only the browser's rounding of the present one: a number
     from the browser within 10⁻¹² of it, relatively. A log slider shows its value as a power of
@@ -161,8 +170,7 @@ def _rounding(change) -> bool:
     1.8 s before the first drag answered). No drag moves a slider that little."""
     owner, old, new = change["owner"], change["old"], change["new"]
     numbers = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (old, new))
-    return (numbers and bool(getattr(owner, "_property_lock", None))
-            and abs(new - old) <= 1e-12 * max(abs(old), abs(new)))
+    return numbers and bool(getattr(owner, "_property_lock", None)) and same_number(old, new)
 
 
 def _frozen(key):

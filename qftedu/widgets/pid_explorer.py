@@ -27,7 +27,7 @@ from .. import plotting
 from ..shaping import fixed as _fixed
 from ..systems import as_siso, closed_loop_poles
 from . import _layout
-from ._base import Widget
+from ._base import Widget, same_number
 
 __all__ = ["PIDExplorer"]
 
@@ -333,7 +333,7 @@ class PIDExplorer(Widget):
         kp, ki, kd = self.kp.value, self.ki.value, self.kd.value
         # a new k_d means a new plane; a k_d the browser rounded in its last place (a log slider's
         # value sent back as a power of ten when its page opens) is the same k_d
-        new_kd = self._grid_kd is None or abs(kd - self._grid_kd) > 1e-12 * abs(kd)
+        new_kd = self._grid_kd is None or not same_number(kd, self._grid_kd)
         plane = new_kd or self._shown != self.show_group.value   # the shaded plane changes
         if new_kd:
             self._compute_grid(kd)
