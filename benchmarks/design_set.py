@@ -3,7 +3,8 @@
 published (or the course's manual) controller's, and the validation's worst excess of ours and of
 theirs; for the random problems, the share designed and validated.
 
-Usage: python benchmarks/design_set.py [--seeds N] [NAME ...]   (writes benchmarks/design_set.json)
+Usage: python benchmarks/design_set.py [--seeds N] [--only-random] [NAME ...]
+(writes benchmarks/design_set.json; --only-random replaces only its random problems' results)
 """
 from __future__ import annotations
 
@@ -80,6 +81,12 @@ if __name__ == "__main__":
         i = args.index("--seeds")
         seeds = int(args[i + 1])
         del args[i:i + 2]
-    result = measure(args or None, seeds)
+    out = ROOT / "benchmarks" / "design_set.json"
+    if "--only-random" in args:       # the random problems alone, into the file's other results
+        args.remove("--only-random")
+        result = json.loads(out.read_text()) if out.exists() else {"problems": []}
+        result["random"] = measure([], seeds)["random"]
+    else:
+        result = measure(args or None, seeds)
     print(table(result))
-    (ROOT / "benchmarks" / "design_set.json").write_text(json.dumps(result, indent=2) + "\n")
+    out.write_text(json.dumps(result, indent=2) + "\n")

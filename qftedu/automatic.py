@@ -502,7 +502,11 @@ def design(problem: Problem, integrators=None, relative_degree: int = 1, structu
                 except ValueError as err:
                     c.error = str(err)
                     continue
-            rep = validate(problem, c.K, F, n_random=n_random, seed=seed)
+            try:
+                rep = validate(problem, c.K, F, n_random=n_random, seed=seed)
+            except ValueError as err:
+                c.error = f"its prefilter: {err}"
+                continue
             if not rep.ok:
                 c.error = "with its prefilter it " + Candidate(c.name, c.K, report=rep).verdict()
                 continue
