@@ -124,6 +124,8 @@ def fit(w, band_db, order: int = 2):
         g = 20 * np.log10(np.abs(model(best.x)))
     miss = np.maximum(f_lo - g, g - f_hi)  # dB outside the band (positive) at each frequency
     miss = np.where(np.isfinite(g), miss, np.inf)   # a fit run off to ω_n → 0 or ∞ meets nothing
+    if np.any(np.abs(best.x) > 300):                 # (or has coefficients e^{±2x} beyond floating point)
+        miss = np.full_like(miss, np.inf)
     if np.any(miss > 1e-9):
         i = int(np.argmax(miss))
         raise ValueError(f"an order-{order} prefilter cannot stay in the band: its best fit is {miss[i]:.4g} dB "
