@@ -463,6 +463,7 @@ def design(problem: Problem, integrators=None, relative_degree: int = 1, structu
                 for q in (1.5, 4.0, 10.0):   # the roll-off trades phase lag at crossover against k
                     attempt(f"{label}, roll-off at {q * wc:.3g} rad/s",
                             lambda: _fixed_candidate(B, P0, u, st, t, r, q * wc))
+
         def screen(c, stability=False):
             """Validate c (first without, then with the closed-loop stability of every plant)."""
             if c.K is None:
