@@ -42,7 +42,6 @@ import numpy as np
 
 from . import _checks, prefilter as _prefilter
 from .analysis import Report, samples, validate
-from .bounds import InfeasibleSpecError
 from .problem import Problem
 from .shaping.fixed import fixed_structure
 from .shaping.lp import linear_program
@@ -50,7 +49,6 @@ from .systems import as_siso, frequency_response
 
 __all__ = ["design", "Design", "Candidate", "DesignError", "needed_integrators", "high_frequency_gain"]
 
-_s = control.tf("s")
 
 
 class DesignError(ValueError):

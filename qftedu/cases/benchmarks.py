@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import control
-import numpy as np
 
 from ..problem import Problem
 
