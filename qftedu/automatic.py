@@ -11,20 +11,21 @@ freedom design (controller K and, when tracking is specified, prefilter F), with
   corridor that closes at 0 dB as ω → 0 needs a type-1 loop; a sensitivity weight with zeros at
   the origin needs that many integrators in the loop, an input-disturbance weight with zeros at the
   origin that many in K; the plant's own integrators count towards the loop's;
-* **a roll-off**: K strictly proper by default (relative degree 1), the roll-off poles at 1.5, 4
-  and 10 times the family's highest crossover (of the PID optimum without roll-off);
-* **candidates**: the fixed-structure optima of chapter 08 (PID, PDD2, lead-lag with searched
+* **a roll-off**: K strictly proper by default (relative degree 1), the roll-off poles at 1.5, 2.5,
+  4, 6.5 and 10 times the family's highest crossover (of the PID optimum without roll-off), real or
+  (two or more of them) as a pair of damping 0.5, then refined around the cheapest of each;
+* **candidates**: the fixed-structure optima of chapter 08 (PD, PID, PDD2, lead-lag with searched
   poles), each with its roll-off and integrators folded into the plant the search sees, then LP
-  loop shaping (chapter 07) from the best of them (and from its other starts), with corners over
-  0.3 and over 0.15 decade;
+  loop shaping (chapter 07) from the cheapest of them that meets the specs (and from its other
+  starts), with corners over 0.3 and over 0.15 decade;
 * **the cost**: the high-frequency gain as sensor noise meets it, the peak of |K(jω)|·ω^r above the
   highest design frequency (:func:`high_frequency_gain`; the asymptote k of K ≈ k/s^r for a
   controller that rolls off monotonically);
 * **validation, not trust**: every candidate is checked by :func:`~qftedu.analysis.validate` on a
   dense frequency grid and on the box's vertices, edges and random draws, with closed-loop
-  stability by the Nichols rule and by roots. Where the cheaper candidates fail between the design
-  frequencies, those frequencies are added to the design problem and the candidates designed again
-  (up to ``rounds`` times).
+  stability by the Nichols rule and by roots. Where cheaper candidates miss a spec between the
+  design frequencies, those frequencies are added to the design problem and those candidates alone
+  are designed again (up to ``rounds`` rounds in all; a candidate that passed stays valid).
 
 The design returned has the least high-frequency gain among the candidates that passed
 validation, with its prefilter (chapter 09) when the problem has a tracking spec, the prefilter
@@ -278,24 +279,66 @@ def _crossover(K, plant, w_lo, w_hi) -> float:
 
 
 #: Each fixed structure's integrators and relative degree (poles minus zeros) as in chapter 08.
-_STRUCTURES = {"pid": (1, -1), "pdd2": (0, -2), "lead-lag": (0, 0)}
+_STRUCTURES = {"pd": (0, -1), "pid": (1, -1), "pdd2": (0, -2), "lead-lag": (0, 0)}
+_LABELS = {"pd": "PD", "pid": "PID", "pdd2": "PDD2", "lead-lag": "lead-lag"}
+#: The roll-off frequencies tried, over the family's highest crossover, and the shapes: real poles,
+#: or (with two or more roll-off poles) a pole pair of damping 0.5, the shape of the published
+#: Bryant–Halikias and toolbox controllers (less phase lag below it for the same attenuation above).
+_ROLL_STEPS = (1.5, 2.5, 4.0, 6.5, 10.0)
+_ROLL_DAMPINGS = (None, 0.5)
 
 
-def _fixed_candidate(B, P0, u, structure, t, r, roll, **options):
-    """The fixed-structure optimum K = C·G of ``structure`` C with the factor G = 1/s^e ·
-    1/(1 + s/roll)^n that gives K at least ``t`` integrators and relative degree ``r``, G folded
-    into the plant the search sees (so the rolled-off K itself meets the bounds)."""
+def _roll_off(n: int, wr: float, zeta=None) -> control.TransferFunction:
+    """n roll-off poles at ``wr`` (rad/s): 1/(1 + s/wr)^n, or with ``zeta`` a pair
+    1/(s²/wr² + 2ζ s/wr + 1) and the other n − 2 real."""
+    G = control.tf([1.0], [1.0])
+    if zeta is not None and n >= 2:
+        G, n = control.tf([1.0], [1.0 / wr ** 2, 2.0 * zeta / wr, 1.0]), n - 2
+    return G * control.tf([1.0], [1.0 / wr, 1.0]) ** n if n else G
+
+
+def _roll_poles(structure: str, t: int, r: int) -> int:
+    """How many roll-off poles give ``structure`` with at least ``t`` integrators relative degree ``r``."""
     i_c, r_c = _STRUCTURES[structure]
-    e = max(t - i_c, 0)
-    n = r - r_c - e
+    return r - r_c - max(t - i_c, 0)
+
+
+def _fixed_candidate(B, P0, u, structure, t, r, roll, zeta=None, **options):
+    """The fixed-structure optimum K = C·G of ``structure`` C with the factor G = 1/s^e · (roll-off
+    poles at ``roll`` rad/s, :func:`_roll_off`) that gives K at least ``t`` integrators and relative
+    degree ``r``, G folded into the plant the search sees (so the rolled-off K itself meets the bounds)."""
+    e = max(t - _STRUCTURES[structure][0], 0)
+    n = _roll_poles(structure, t, r)
     if n < 0:
         raise ValueError(f"a {structure} with {t} integrator(s) cannot have relative degree {r}")
-    G = control.tf([1.0], [1.0])
+    G = _roll_off(n, roll, zeta)
     if e:
         G = G * control.tf([1.0], [1.0, 0.0]) ** e
-    if n:
-        G = G * control.tf([1.0], [1.0 / roll, 1.0]) ** n
     return fixed_structure(B, P0 * G, structure, u_contour=u, **options).K * G
+
+
+def _fixed_recipes(structures, t, r, wcs) -> dict:
+    """The fixed-structure candidates to try: name → (structure, roll-off rad/s, ζ, options, group);
+    ``group`` gathers the roll-off frequencies of one structure and shape (refined later)."""
+    out = {}
+    for st in structures:
+        n = _roll_poles(st, t, r)
+        for wc in wcs:
+            if st == "lead-lag":   # its two poles searched at 1, 3 and 10 times the crossover
+                out[f"lead-lag, poles at {wc:.3g}·(1, 3, 10) rad/s"] = (st, 10 * wc, None, dict(
+                    poles=[(q * wc, q * wc) for q in (1.0, 3.0, 10.0)]), None)
+            elif n == 0:   # no roll-off poles (an ideal PID): one search
+                out.setdefault(_LABELS[st], (st, 1.0, None, {}, None))
+            else:
+                for zeta in _ROLL_DAMPINGS if n >= 2 else (None,):
+                    for q in _ROLL_STEPS:   # the roll-off trades phase lag at crossover against k
+                        out[_roll_name(st, q * wc, zeta)] = (st, q * wc, zeta, {}, (st, zeta, wc))
+    return out
+
+
+def _roll_name(st, wr, zeta) -> str:
+    shape = "roll-off" if zeta is None else f"roll-off pair (ζ = {zeta:g})"
+    return f"{_LABELS[st]}, {shape} at {wr:.3g} rad/s"
 
 
 def _fit_prefilter(problem: Problem, K, n_random: int, seed: int):
@@ -341,8 +384,8 @@ def _failing_frequencies(reports, dp: Problem, most: int = 4):
     return new(perf), new(marg)
 
 
-def design(problem: Problem, integrators=None, relative_degree: int = 1, structures=("pid", "pdd2", "lead-lag"),
-           lp: bool = True, lp_starts: int = 3, prefilter: bool = True, margin_frequencies=None, rounds: int = 3,
+def design(problem: Problem, integrators=None, relative_degree: int = 1, structures=("pd", "pid", "pdd2", "lead-lag"),
+           lp: bool = True, lp_starts: int = 3, prefilter: bool = True, margin_frequencies=None, rounds: int = 5,
            per_decade: int = 6, room_db: float = 0.02, n_random: int = 300, seed: int = 0, progress=None) -> Design:
     """A validated 2-DOF design for ``problem``: K (and F when tracking is specified), in one call.
 
@@ -352,15 +395,16 @@ def design(problem: Problem, integrators=None, relative_degree: int = 1, structu
     integrators : K's integrators (default: what the specs call for, :func:`needed_integrators`).
     relative_degree : K's poles minus zeros (default 1: K ≈ k/s above its bandwidth). −1 allows an
         ideal PID (then only the fixed structures apply).
-    structures : the fixed structures tried (``"pid"``, ``"pdd2"``, ``"lead-lag"``; chapter 08).
+    structures : the fixed structures tried (``"pd"``, ``"pid"``, ``"pdd2"``, ``"lead-lag"``; chapter 08).
     lp : also LP loop shaping (chapter 07), started from the best fixed-structure design and from
         ``lp_starts`` starts in all (:func:`~qftedu.shaping.linear_program`).
     prefilter : fit a prefilter when the problem has a tracking spec (chapter 09).
     margin_frequencies : where the margin is imposed besides the design frequencies (rad/s); default:
         the problem's own, or, if it has none, 8 a decade between its lowest and highest design frequency.
         The U-contour is imposed above the highest.
-    rounds : at most this many design rounds; after each, frequencies where validation failed are
-        added to the design problem.
+    rounds : at most this many design rounds; after each, the frequencies where the candidates
+        cheaper than the best validated one missed a spec are added to the design problem, and
+        those candidates designed again.
     per_decade : every spec is imposed at this many frequencies a decade, from a tenth of the lowest
         design frequency to the highest (validation checks them all in between), besides the design
         frequencies.
@@ -409,7 +453,7 @@ def design(problem: Problem, integrators=None, relative_degree: int = 1, structu
     use_lp = lp and 0 <= t <= r
     if lp and not use_lp:
         choices["LP"] = f"not used: it needs 0 ≤ integrators ≤ relative degree (here {t} and {r})"
-    progress = _Progress(rounds * (3 * len(structures) + 2), progress)
+    progress = _Progress(len(structures) * len(_ROLL_STEPS) * len(_ROLL_DAMPINGS) + 2 * rounds, progress)
     # validation checks every spec on a dense grid from a tenth of the lowest design frequency: the
     # design imposes them between the design frequencies and down to there too
     decades = np.log10(wd.max() / wd.min()) + 1
@@ -418,15 +462,26 @@ def design(problem: Problem, integrators=None, relative_degree: int = 1, structu
                               f"rad/s ({per_decade} a decade, where validation checks them), {room_db:g} dB tighter "
                               "than asked (room for the plants and frequencies between the samples)")
     tried, n, failures, best = [], problem.n, [], None
+    latest = {}            # each candidate's most recent design (name → Candidate)
+    recipes, redo = {}, None
+    lp_runs = [(f"LP loop shaping, corners over {c:g} decade", c, wdeg) for c, wdeg in ((0.3, 20.0), (0.15, 10.0))]
+
+    def screen(c, stability=False):
+        """Validate c (first without, then with the closed-loop stability of every plant)."""
+        if c.K is None:
+            return
+        try:
+            c.report = validate(problem, c.K, n_random=n_random, seed=seed, check_stability=stability)
+            c.stable = stability
+        except ValueError as err:   # e.g. a loop through the critical point
+            c.report, c.error = None, f"validation: {err}"
+
+    def by_gain(cands):
+        return sorted((c for c in cands if c.K is not None), key=lambda c: c.high_frequency_gain)
+
     for rnd in range(1, rounds + 1):
         dp = _design_problem(problem, perf_w, mw, n, room_db)
         B, P0, u = dp.bounds, dp.nominal, dp.u_contour
-        try:   # the family's highest crossover, with the PID optimum without roll-off: where the roll-off goes
-            wcs = [_crossover(fixed_structure(B, P0, "pid", u_contour=u).K, problem.plant, wd.min(), wd.max())]
-        except ValueError:   # none meets the bounds: try crossovers across the design frequencies
-            wcs = list(np.geomspace(wd.min(), wd.max() / 10, 3)) if wd.max() > 10 * wd.min() else [wd.min()]
-        progress.step("crossover")
-        cands = []
 
         def attempt(name, make):
             t0 = time.perf_counter()
@@ -441,56 +496,72 @@ def design(problem: Problem, integrators=None, relative_degree: int = 1, structu
                 c.high_frequency_gain = k
                 if rk != r:
                     c.error, c.K = f"relative degree {rk}, not {r}", None
-            cands.append(c)
+            latest[name] = c
+            tried.append((rnd, c))
             progress.step(name)
             return c
 
-        for st in structures:
-            label = {"pid": "PID", "pdd2": "PDD2", "lead-lag": "lead-lag"}[st]
-            for wc in wcs:
-                if st == "lead-lag":   # its two poles searched at 1, 3 and 10 times the crossover
-                    poles = [(q * wc, q * wc) for q in (1.0, 3.0, 10.0)]
-                    attempt(f"lead-lag, poles at {wc:.3g}·(1, 3, 10) rad/s",
-                            lambda: _fixed_candidate(B, P0, u, st, t, r, 10 * wc, poles=poles))
-                    continue
-                i_c, r_c = _STRUCTURES[st]
-                if r - r_c - max(t - i_c, 0) == 0:   # no roll-off poles (an ideal PID): one search
-                    if wc == wcs[0]:
-                        attempt(label, lambda: _fixed_candidate(B, P0, u, st, t, r, 1.0))
-                    continue
-                for q in (1.5, 4.0, 10.0):   # the roll-off trades phase lag at crossover against k
-                    attempt(f"{label}, roll-off at {q * wc:.3g} rad/s",
-                            lambda: _fixed_candidate(B, P0, u, st, t, r, q * wc))
+        def fixed(name):
+            st, wr, zeta, options, _ = recipes[name]
+            return attempt(name, lambda: _fixed_candidate(B, P0, u, st, t, r, wr, zeta, **options))
 
-        def screen(c, stability=False):
-            """Validate c (first without, then with the closed-loop stability of every plant)."""
-            if c.K is None:
-                return
-            try:
-                c.report = validate(problem, c.K, n_random=n_random, seed=seed, check_stability=stability)
-                c.stable = stability
-            except ValueError as err:   # e.g. a loop through the critical point
-                c.report, c.error = None, f"validation: {err}"
-
-        for c in cands:
-            screen(c)
-        if use_lp:
-            found = sorted((c for c in cands if c.K is not None and c.report is not None),
-                           key=lambda c: (not c.ok, c.high_frequency_gain))
-            init = found[0].K if found else None
-            # the controller's slope is free up to a few times the family's highest crossover
-            tail = max(B.w.max(), 3 * (_crossover(init, problem.plant, wd.min(), wd.max()) if init is not None else wcs[-1]))
-            grid = np.geomspace(B.w.min() / 100, tail * 100, 240)
-            for corners, window in ((0.3, 20.0), (0.15, 10.0)):   # 0.15 decade: a complex pole pair's corner
-                screen(attempt(f"LP loop shaping, corners over {corners:g} decade",
-                               lambda: linear_program(B, P0, grid=grid, integrators=t, relative_degree=r, u_contour=u,
-                                                      initial=init, restarts=lp_starts, tail_from=tail,
-                                                      corner_decades=corners, window_deg=window, objective="peak",
-                                                      peak_from=wd.max())))
-        tried += [(rnd, c) for c in cands]
-        for c in sorted((c for c in cands if c.ok), key=lambda c: c.high_frequency_gain):
+        if rnd == 1:
+            try:   # the family's highest crossover, with the PID optimum without roll-off: where the roll-off goes
+                wcs = [_crossover(fixed_structure(B, P0, "pid", u_contour=u).K, problem.plant, wd.min(), wd.max())]
+            except ValueError:   # none meets the bounds: try crossovers across the design frequencies
+                wcs = list(np.geomspace(wd.min(), wd.max() / 10, 3)) if wd.max() > 10 * wd.min() else [wd.min()]
+            progress.step("crossover")
+            recipes = _fixed_recipes(structures, t, r, wcs)
+            for name in list(recipes):
+                fixed(name)
+            # each structure and roll-off shape: its roll-off frequency refined around its cheapest
+            groups = {}
+            for name, (st, wr, zeta, options, group) in recipes.items():
+                if group is not None and latest[name].K is not None:
+                    groups.setdefault(group, []).append((latest[name].high_frequency_gain, wr))
+            for (st, zeta, wc), found in groups.items():
+                wr = min(found)[1]
+                for f in (wr / np.sqrt(1.6), wr * np.sqrt(1.6)):
+                    recipes[_roll_name(st, f, zeta)] = (st, f, zeta, {}, None)
+                    fixed(_roll_name(st, f, zeta))
+        else:
+            for name in redo:
+                if name in recipes:
+                    fixed(name)
+        if use_lp and (rnd == 1 or any(name in redo for name, _, _ in lp_runs)):
+            # started from the cheapest fixed-structure design that meets the specs (screened in
+            # order of gain), or from the LP's own previous loop
+            init = None
+            for c in by_gain(latest[name] for name in recipes):
+                if c.report is None and not c.error:
+                    screen(c)
+                if c.ok:
+                    init = c.K
+                    break
+            if init is None and by_gain(latest[name] for name in recipes):
+                init = by_gain(latest[name] for name in recipes)[0].K
+            for name, corners, window in lp_runs:
+                if rnd > 1 and name not in redo:
+                    continue
+                start = latest[name].K if rnd > 1 else init
+                # the controller's slope is free up to a few times the family's highest crossover
+                tail = max(B.w.max(), 3 * (_crossover(start, problem.plant, wd.min(), wd.max()) if start is not None
+                                           else wcs[-1]))
+                grid = np.geomspace(B.w.min() / 100, tail * 100, 240)
+                attempt(name, lambda: linear_program(B, P0, grid=grid, integrators=t, relative_degree=r, u_contour=u,
+                                                     initial=start, restarts=lp_starts, tail_from=tail,
+                                                     corner_decades=corners, window_deg=window, objective="peak",
+                                                     peak_from=wd.max()))
+        # in order of gain: screened, then validated with every plant's stability and a prefilter
+        for c in by_gain(latest.values()):
             if best is not None and c.high_frequency_gain >= best.high_frequency_gain:
                 break
+            if c.error or (c.report is not None and not c.ok):
+                continue
+            if c.report is None:
+                screen(c)
+            if not c.ok or c.error:
+                continue
             screen(c, stability=True)
             if not c.ok:
                 continue
@@ -513,13 +584,15 @@ def design(problem: Problem, integrators=None, relative_degree: int = 1, structu
                                  "that passed validation")
             best = Design(c.K, F, rep, c.name, c.high_frequency_gain, r, dict(choices), tried, dp, rnd, 0.0)
             break
-        # another round if a cheaper candidate failed validation (between the design frequencies)
-        cheaper = [c for c in cands if c.report is not None and not c.report.ok
+        # another round for the cheaper candidates that missed a spec (between the design
+        # frequencies): those frequencies added, only they designed again
+        cheaper = [c for c in latest.values() if c.report is not None and not c.ok
+                   and any(ex > c.report.tol_db for _, ex, _, _ in c.report.rows)
                    and (best is None or c.high_frequency_gain < best.high_frequency_gain)]
-        if best is not None and not cheaper:
+        if not cheaper or rnd == rounds:
             break
-        new_perf, new_marg = _failing_frequencies([c.report for c in (cheaper if best is not None else cands)
-                                                    if c.report is not None], dp)
+        redo = {c.name for c in cheaper}
+        new_perf, new_marg = _failing_frequencies([c.report for c in cheaper], dp)
         if new_perf.size or new_marg.size:
             perf_w, mw = np.union1d(perf_w, new_perf), np.union1d(mw, new_marg)
             failures.append(f"round {rnd}: added {new_perf.size + new_marg.size} frequencies where validation failed")

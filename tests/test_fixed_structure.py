@@ -87,7 +87,7 @@ def test_zolotas_halikias_no_cheaper_pid_by_direct_search(zh_pid):
 
 
 # ---- building blocks ------------------------------------------------------------------------------
-@pytest.mark.parametrize("name,poles", [("pi", None), ("pid", None), ("pdd2", None), ("lead-lag", (0.1, 50.0)),
+@pytest.mark.parametrize("name,poles", [("pi", None), ("pd", None), ("pid", None), ("pdd2", None), ("lead-lag", (0.1, 50.0)),
                                         ("lead-lag", 20.0)])
 def test_structure_transfer_function_and_basis_agree(name, poles):
     st = fx.structure(name, poles)
@@ -102,7 +102,7 @@ def test_pid_transfer_function():
     assert np.allclose(K.num[0][0], [3.89, 7.03, 0.1]) and np.allclose(K.den[0][0], [1, 0])
 
 
-@pytest.mark.parametrize("name", ["pi", "pid", "pdd2", "lead-lag"])
+@pytest.mark.parametrize("name", ["pi", "pd", "pid", "pdd2", "lead-lag"])
 def test_directions_have_the_prescribed_phases(name):
     """The null-space directions give the controller exactly the gridded phases at the pair."""
     st = fx.structure(name, (0.2, 30.0))
@@ -136,6 +136,22 @@ def test_scale_for_bounds_against_a_gain_scan():
             assert bad.all()
         else:
             assert abs(first - lam_k) <= 0.011
+
+
+def test_pd_optimum_against_a_brute_force_scan():
+    """The PD optimum k_p + k_d s on the Zolotas–Halikias bounds meets every bound with a stable
+    loop, and a scan of 40 000 PDs with a k_d 0.5 % or more below it finds none that does."""
+    B, P0 = zh.problem.bounds, zh.problem.nominal
+    r = fixed_structure(B, P0, "pd", u_contour=zh.problem.u_contour)
+    assert np.allclose(r.K.num[0][0], [r.params["kd"], r.params["kp"]]) and np.allclose(r.K.den[0][0], [1.0])
+    assert B.satisfied(qftedu.systems.frequency_response(r.K * P0, B.w)).all() and qftedu.stability.is_stable(r.K * P0)
+    kp, kd = np.meshgrid(np.geomspace(r.params["kp"] / 30, r.params["kp"] * 30, 200),
+                         np.linspace(r.params["kd"] / 20, r.params["kd"] * 0.995, 200))
+    P = qftedu.systems.frequency_response(P0, B.w)
+    L = (kp.ravel()[:, None] + 1j * kd.ravel()[:, None] * B.w[None, :]) * P[None, :]
+    met = np.array([B.satisfied(row).all() for row in L])
+    assert not any(qftedu.stability.is_stable(control.tf([d, p], [1.0]) * P0)
+                   for p, d in zip(kp.ravel()[met], kd.ravel()[met]))
 
 
 def test_pdd2_and_lead_lag_meet_the_bounds(zh_pid):

@@ -1,5 +1,5 @@
 """Fixed-structure controllers by optimisation (thesis §5.4; Zolotas & Halikias; Halikias, Zolotas &
-Nandakumar 2007): the least asymptotic gain among PI, PID, PDD2 or lead-lag controllers meeting
+Nandakumar 2007): the least asymptotic gain among PI, PD, PID, PDD2 or lead-lag controllers meeting
 every QFT bound.
 
 A controller linear in its parameters, C(jω) = Σ x_i φ_i(jω), has phase θ at ω exactly when
@@ -13,7 +13,7 @@ parameters up to a scale λ. Scaling C by λ slides the nominal loop straight up
 chart at every frequency at once, so the smallest λ that takes every frequency out of its forbidden
 bands is read exactly off the bands' edges (a sweep over the sorted bands). Gridding the phases (1°)
 over every pair of design frequencies and keeping the feasible direction of least asymptotic gain
-(k_d for a PID, k_d2 for a PDD2, k_p for a PI, the high-frequency gain of a lead-lag) gives the
+(k_d for a PD or PID, k_d2 for a PDD2, k_p for a PI, the high-frequency gain of a lead-lag) gives the
 optimum to within the grid. The cheapest directions often meet the bounds from the wrong side of
 the critical point (an unstable loop): candidates are screened by their closed-loop poles (all at
 once, by companion-matrix eigenvalues), then the best is checked exactly against every bound and
@@ -36,7 +36,7 @@ from ..systems import as_siso, frequency_response
 __all__ = ["fixed_structure", "FixedStructureResult", "Structure", "structure", "STRUCTURES",
            "scale_for_bounds_db", "u_contour_at", "roll_off", "stable_parameters"]
 
-STRUCTURES = ("pi", "pid", "pdd2", "lead-lag")
+STRUCTURES = ("pi", "pd", "pid", "pdd2", "lead-lag")
 _FLOOR_DB = -200.0   # the lowest gain scale_for_bounds_db tries
 
 
@@ -73,7 +73,7 @@ class Structure:
 
     def asymptotic_gain(self, x) -> np.ndarray:
         """The high-frequency gain: the leading numerator coefficient over the leading denominator
-        coefficient (k_d for a PID, k_d2 for a PDD2, k_p for a PI)."""
+        coefficient (k_d for a PD or PID, k_d2 for a PDD2, k_p for a PI)."""
         return self.numerator(x)[:, 0] / self.denominator[0]
 
     def tf(self, x) -> control.TransferFunction:
@@ -99,6 +99,7 @@ def structure(name: str, poles=None) -> Structure:
     """The :class:`Structure` called ``name``:
 
     * ``"pi"``: k_p + k_i/s = (k_p s + k_i)/s;
+    * ``"pd"``: k_p + k_d s (improper, like the PDD2: cascade it with a roll-off);
     * ``"pid"``: k_p + k_i/s + k_d s = (k_d s² + k_p s + k_i)/s (ideal, improper);
     * ``"pdd2"``: k_p + k_d s + k_d2 s² (improper: for simulation cascade it with a roll-off
       1/(τs + 1)², 1/τ a decade or more above the crossover: :func:`roll_off`);
@@ -109,6 +110,8 @@ def structure(name: str, poles=None) -> Structure:
         return Structure("pi", ("kp", "ki"), ((1.0, 0.0), (1.0,)), (1.0, 0.0))
     if name == "pid":
         return Structure("pid", ("kp", "ki", "kd"), ((1.0, 0.0), (1.0,), (1.0, 0.0, 0.0)), (1.0, 0.0))
+    if name == "pd":
+        return Structure("pd", ("kp", "kd"), ((1.0,), (1.0, 0.0)), (1.0,))
     if name == "pdd2":
         return Structure("pdd2", ("kp", "kd", "kd2"), ((1.0,), (1.0, 0.0), (1.0, 0.0, 0.0)), (1.0,))
     if name == "lead-lag":
@@ -148,8 +151,8 @@ def _directions(st: Structure, w, phases_deg):
         ok = np.all(re > 0, axis=1) & np.all(x > 0, axis=1)
         out.append(x[ok])
     X = np.vstack(out) if out else np.zeros((0, p))
-    X = X / np.linalg.norm(X, axis=1, keepdims=True)
-    return np.unique(np.round(X, 12), axis=0)
+    X = np.unique(np.round(X / np.linalg.norm(X, axis=1, keepdims=True), 12), axis=0)
+    return X[np.all(X > 0, axis=1)]   # a parameter zero but for rounding (a PD's k_p at 90°) is not positive
 
 
 def scale_for_bounds_db(bounds, L_unit, floor_db: float = -200.0, gaps: int = 1) -> np.ndarray:
@@ -278,7 +281,7 @@ def fixed_structure(bounds, nominal, structure: str = "pid", poles=None, u_conto
     bounds : BoundSet (e.g. ``Problem.bounds``, combined with margin bounds at extra frequencies
         or the U-contour at high frequencies: the search meets exactly the bounds it is given).
     nominal : the nominal plant P0 (TransferFunction; unstable or non-minimum-phase allowed).
-    structure : ``"pi"``, ``"pid"``, ``"pdd2"`` or ``"lead-lag"`` (see :func:`structure`).
+    structure : ``"pi"``, ``"pd"``, ``"pid"``, ``"pdd2"`` or ``"lead-lag"`` (see :func:`structure`).
     poles : the fixed pole frequencies (rad/s) of a lead-lag: a pair, or a list of pairs to search.
     u_contour : the U-contour (``Problem.u_contour``), to be respected at every frequency above the
         bounds' highest. It is imposed at 31 frequencies over the next six decades; the optimum is
