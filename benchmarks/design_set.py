@@ -1,7 +1,8 @@
 """qftedu.design on its benchmark set (qftedu.cases.benchmarks) and on random well-posed problems
 (qftedu.cases.random_problems): per problem, the time to design, the high-frequency gain against the
 published (or the course's manual) controller's, and the validation's worst excess of ours and of
-theirs; for the random problems, the share designed and validated.
+theirs; for the random problems, the share designed and validated. Each design's K and F are stored
+(coefficients), so a test can validate them again.
 
 Usage: python benchmarks/design_set.py [--seeds N] [--only-random] [NAME ...]
 (writes benchmarks/design_set.json; --only-random replaces only its random problems' results)
@@ -14,6 +15,12 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+
+
+def _coefficients(G) -> list:
+    """[numerator, denominator] of a SISO TransferFunction (highest power first), for the JSON file:
+    tests/test_design_set.py validates the stored designs again."""
+    return [[float(v) for v in G.num[0][0]], [float(v) for v in G.den[0][0]]]
 
 
 def _worst(report) -> float:
@@ -35,7 +42,8 @@ def measure(names=None, seeds: int = 20) -> dict:
         try:
             d = qftedu.design(b.problem, relative_degree=b.relative_degree, prefilter=b.prefilter, progress=False)
             ours = dict(k=d.high_frequency_gain, asymptote=high_frequency_gain(d.K)[0], worst_db=_worst(d.report),
-                        method=d.method, rounds=d.rounds, prefilter=d.F is not None)
+                        method=d.method, rounds=d.rounds, prefilter=d.F is not None,
+                        K=_coefficients(d.K), F=None if d.F is None else _coefficients(d.F))
         except qftedu.DesignError as err:
             ours = dict(k=None, error=str(err).split("\n")[0])
         k_pub = b.published_high_frequency_gain

@@ -83,20 +83,25 @@ def loopshaper_frame_ms():
     return 1e3 * median_time(lambda: setattr(k, "value", float(next(values))), repeat=21)
 
 
-_WIDGET_SPEED = {}
+_MEASURED = {}
+
+
+def _measured_once(module: str) -> dict:
+    """The figures of benchmarks/<module>.py (its ``measure()``), measured once for every benchmark
+    that reads them; its ``table()`` is printed and the figures written to benchmarks/<module>.json."""
+    if module not in _MEASURED:
+        import importlib
+
+        m = importlib.import_module(module)
+        _MEASURED[module] = m.measure()
+        print(m.table(_MEASURED[module]), flush=True)
+        (ROOT / "benchmarks" / f"{module}.json").write_text(json.dumps(_MEASURED[module], indent=2) + "\n")
+    return _MEASURED[module]
 
 
 def _widget_speed() -> dict:
-    """Every widget's drag latency and redraw rate in Chromium (benchmarks/widget_latency.py),
-    measured once for both benchmarks below; the table is printed and written to
-    benchmarks/widget_latency.json."""
-    if not _WIDGET_SPEED:
-        from widget_latency import measure, table
-
-        _WIDGET_SPEED.update(measure())
-        print(table(_WIDGET_SPEED), flush=True)
-        (ROOT / "benchmarks" / "widget_latency.json").write_text(json.dumps(_WIDGET_SPEED, indent=2) + "\n")
-    return _WIDGET_SPEED
+    """Every widget's drag latency and redraw rate in Chromium (benchmarks/widget_latency.py)."""
+    return _measured_once("widget_latency")
 
 
 @bench("widget_drag_ms", "ms", "<= 100 (median of 20 drags; the slowest widget)")
@@ -114,19 +119,9 @@ def widget_redraws_per_s():
     return min(r["redraws_per_s"] for r in _widget_speed().values() if r.get("continuous", True))
 
 
-_GRADING_SPEED = {}
-
-
 def _grading_speed() -> dict:
-    """The grader's speed (benchmarks/grading_speed.py), measured once for the benchmarks below;
-    the figures are printed and written to benchmarks/grading_speed.json."""
-    if not _GRADING_SPEED:
-        from grading_speed import measure, table
-
-        _GRADING_SPEED.update(measure())
-        print(table(_GRADING_SPEED), flush=True)
-        (ROOT / "benchmarks" / "grading_speed.json").write_text(json.dumps(_GRADING_SPEED, indent=2) + "\n")
-    return _GRADING_SPEED
+    """The grader's speed (benchmarks/grading_speed.py)."""
+    return _measured_once("grading_speed")
 
 
 @bench("grading_s_per_submission", "s", "<= 3 x grading_floor_s")
@@ -336,19 +331,9 @@ def actuator_bounds_s():
     return median_time(build, repeat=3)
 
 
-_DESIGN_SET = {}
-
-
 def _design_set() -> dict:
-    """qftedu.design on the benchmark set and 20 random problems (benchmarks/design_set.py), measured
-    once for the benchmarks below; the table is printed and written to benchmarks/design_set.json."""
-    if not _DESIGN_SET:
-        from design_set import measure, table
-
-        _DESIGN_SET.update(measure())
-        print(table(_DESIGN_SET), flush=True)
-        (ROOT / "benchmarks" / "design_set.json").write_text(json.dumps(_DESIGN_SET, indent=2) + "\n")
-    return _DESIGN_SET
+    """qftedu.design on the benchmark set and 20 random problems (benchmarks/design_set.py)."""
+    return _measured_once("design_set")
 
 
 @bench("design_set_s", "s", "minutes, not hours")

@@ -26,7 +26,7 @@ from . import _checks, stability
 from .specs import weight_on
 from .systems import as_siso, closed_loop_poles, frequency_response
 
-__all__ = ["Report", "validate", "samples", "step_responses"]
+__all__ = ["Report", "validate", "dense_grid", "samples", "step_responses"]
 
 
 def _on_grid(W, w, name):
@@ -91,6 +91,13 @@ class Report:
     __repr__ = __str__
 
 
+def dense_grid(problem) -> np.ndarray:
+    """The frequencies (rad/s) :func:`validate` checks by default: 400 from a tenth of the lowest
+    design frequency to ten times the highest, log-spaced."""
+    wd = problem.frequencies
+    return np.geomspace(wd.min() / 10, wd.max() * 10, 400)
+
+
 def validate(problem, K, F=None, w=None, n_random: int = 300, seed: int = 0, check_stability: bool = True) -> Report:
     """Check controller ``K`` (and prefilter ``F``) on ``problem`` (a :class:`qftedu.Problem`) over a
     dense frequency grid ``w`` (default: 400 points from a tenth of the lowest design frequency to
@@ -105,8 +112,7 @@ def validate(problem, K, F=None, w=None, n_random: int = 300, seed: int = 0, che
     if F is not None:
         as_siso(F, "F")
     plant = problem.plant
-    wd = problem.frequencies
-    w = np.geomspace(wd.min() / 10, wd.max() * 10, 400) if w is None else _checks.frequencies(w, "w")
+    w = dense_grid(problem) if w is None else _checks.frequencies(w, "w")
     params = samples(plant, n_random, seed=seed)
     n = len(next(iter(params.values())))
     P = plant.response(w, params)                       # (n_w, n)
@@ -123,7 +129,7 @@ def validate(problem, K, F=None, w=None, n_random: int = 300, seed: int = 0, che
 
     if problem.tracking is not None:
         upper, lower = problem.tracking
-        mask = w <= min(problem.tracking_max_frequency, wd.max())   # the spec is defined up to there
+        mask = w <= problem.limit("tracking")
         up = 20 * np.log10(weight_on(upper, w[mask], "upper"))[:, None]
         lo = 20 * np.log10(weight_on(lower, w[mask], "lower"))[:, None]
         if F is not None:

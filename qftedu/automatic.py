@@ -42,7 +42,7 @@ import control
 import numpy as np
 
 from . import _checks, prefilter as _prefilter
-from .analysis import Report, samples, validate
+from .analysis import Report, dense_grid, samples, validate
 from .problem import Problem
 from .shaping.fixed import fixed_structure
 from .shaping.lp import linear_program
@@ -257,7 +257,7 @@ def _design_problem(problem: Problem, performance_w, margin_w, n, room_db) -> Pr
         c = 10 ** (room_db / 20)
         tracking = (problem.tracking[0], problem.tracking[1] * control.tf([c / w_a, 1.0], [1 / w_a, 1.0]))
     return Problem(problem.plant, w, margin=_tightened(problem.margin, room_db), tracking=tracking,
-                   tracking_max_frequency=min(problem.tracking_max_frequency, problem.frequencies.max()),
+                   tracking_max_frequency=problem.limit("tracking"),
                    sensitivity=_tightened(problem.sensitivity, room_db),
                    input_disturbance=_tightened(problem.input_disturbance, room_db),
                    control_effort=_tightened(problem.control_effort, room_db),
@@ -346,9 +346,8 @@ def _fit_prefilter(problem: Problem, K, n_random: int, seed: int):
     :func:`~qftedu.analysis.validate` checks, up to the tracking limit; widened by half the
     report's tolerance, where the corridor closes), filled by an order-2, then order-1 fit, then
     the prefilter LP (chapter 09)."""
-    wd = problem.frequencies
-    w = np.geomspace(wd.min() / 10, wd.max() * 10, 400)
-    w = w[w <= min(problem.tracking_max_frequency, wd.max())]
+    w = dense_grid(problem)
+    w = w[w <= problem.limit("tracking")]
     tpl = problem.plant._template(w, samples(problem.plant, n_random, seed=seed))
     band = _prefilter.allowed_band_db(tpl, K, *problem.tracking, slack_db=Report.tol_db / 2)
     errors = []

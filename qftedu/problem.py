@@ -91,7 +91,7 @@ class Problem:
         if margin is not None and self.margin_frequencies.size and hasattr(margin, "num"):
             weight_on(margin, self.margin_frequencies, "margin")
         if tracking is not None:
-            allowed_spread_db(tracking[0], tracking[1], self.frequencies[self.frequencies <= self.tracking_max_frequency])
+            allowed_spread_db(tracking[0], tracking[1], self.frequencies[self.frequencies <= self.limit("tracking")])
 
     @cached_property
     def template(self):
@@ -115,7 +115,7 @@ class Problem:
                 out["margin"] = bounds.combine(out["margin"], bounds.margin(extra, M))
                 out["margin"].kind = "margin"
         if self.tracking is not None:
-            mask = self.frequencies <= self.tracking_max_frequency
+            mask = self.frequencies <= self.limit("tracking")
             if mask.any():
                 out["tracking"] = bounds.tracking(tpl.at(mask), *self.tracking)
         for name, fn in (("sensitivity", bounds.sensitivity), ("input disturbance", bounds.input_disturbance),
@@ -128,9 +128,12 @@ class Problem:
         return out
 
     def limit(self, spec: str) -> float:
-        """The highest frequency (rad/s) where ``spec`` is imposed (∞ if it has no limit)."""
+        """The highest frequency (rad/s) where ``spec`` is imposed: a disturbance or effort spec's
+        ``max_frequency`` (∞ if it has none); tracking's ``tracking_max_frequency``, but no higher
+        than the highest design frequency (the spec is posed up to there; far above it no proper
+        prefilter follows the corridor, so validation and design hold it up to there)."""
         if spec == "tracking":
-            return self.tracking_max_frequency
+            return min(self.tracking_max_frequency, float(self.frequencies.max()))
         return self.max_frequency.get(spec, np.inf)
 
     @cached_property

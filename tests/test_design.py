@@ -15,11 +15,15 @@ from qftedu.cases.random_problems import random_problem
 s = control.tf("s")
 
 
-def _roots_stable(K, plant, params):
+def _roots_stable(K, plant, params, time_scale=1.0):
+    """Every closed loop's roots in the left half-plane: the roots of num + den in σ = s/time_scale
+    (the same signs, the polynomial's coefficients of one scale)."""
     n = len(next(iter(params.values())))
     for j in range(n):
         L = K * plant.tf(**{k: float(v[j]) for k, v in params.items()})
-        if not np.all(np.roots(np.polyadd(L.num[0][0], L.den[0][0])).real < 0):
+        p = np.polyadd(L.num[0][0], L.den[0][0])
+        p = p * float(time_scale) ** np.arange(p.size - 1, -1, -1)
+        if not np.all(np.roots(p / np.abs(p).max()).real < 0):
             return False
     return True
 
@@ -98,6 +102,8 @@ def test_toolbox_example_design_against_direct_evaluation(toolbox_design):
     for spec, ex in _direct_db(pb, d.K, None, params, w).items():
         assert ex <= 1e-3, spec
     assert d.high_frequency_gain == pytest.approx(high_frequency_gain(d.K, pb.frequencies.max())[0])
+    # no more high-frequency gain than the toolbox's own (validated) controller
+    assert d.high_frequency_gain <= high_frequency_gain(t1.published_controller, pb.frequencies.max())[0]
     # the winner is the cheapest candidate that passed: no validated candidate of the table is cheaper
     passed = [c.high_frequency_gain for _, c in d.candidates if c.ok and c.stable and not c.error]
     assert passed and d.high_frequency_gain <= min(passed) * (1 + 1e-12)
@@ -126,18 +132,18 @@ def test_bad_arguments_are_named():
         qftedu.design(t1.problem, room_db=float("nan"))
 
 
-@pytest.mark.parametrize("seed", range(6))
-def test_random_well_posed_problems_are_designed_and_validated(seed):
-    """Problems design has never seen (random families, time scales from 10⁻² to 10² rad/s, specs a
-    known controller meets with room): a validated 2-DOF design, checked here on other plants by
-    roots and by direct evaluation of |T| and |F T| over a dense grid. (The benchmark `make bench`
-    runs 40 seeds for the success rate.)"""
-    rp = random_problem(seed)
+@pytest.mark.parametrize("seed,time_scale", [(seed, 1.0) for seed in range(6)] + [(6, 1e6), (7, 1e-6)])
+def test_random_well_posed_problems_are_designed_and_validated(seed, time_scale):
+    """Problems design has never seen (random families, time scales from 10⁻² to 10² rad/s, and two
+    in other units, s → s/10⁶ and s → s/10⁻⁶; specs a known controller meets with room): a validated
+    2-DOF design, checked here on other plants by roots and by direct evaluation of |T| and |F T|
+    over a dense grid. (The benchmark `make bench` runs 20 seeds for the success rate.)"""
+    rp = random_problem(seed, time_scale=time_scale)
     pb = rp.problem
     d = qftedu.design(pb, progress=False)
     assert d.report.ok
     params = pb.plant.random(150, seed=seed + 100)
-    assert _roots_stable(d.K, pb.plant, params)
+    assert _roots_stable(d.K, pb.plant, params, time_scale)
     w = np.geomspace(pb.frequencies.min() / 10, pb.frequencies.max() * 10, 2000)
     for spec, ex in _direct_db(pb, d.K, d.F, params, w).items():
         assert ex <= 0.01, (spec, rp.description)
@@ -153,6 +159,15 @@ def test_problem_max_frequency():
     rep = analysis.validate(p, t1.published_controller, n_random=20)
     w, ex = rep.curves["sensitivity |S|"]
     assert np.all(np.isneginf(ex[w > 10])) and rep.excess("sensitivity |S|") <= 0
+    # tracking is held up to its limit, but no higher than the highest design frequency
+    from qftedu.cases import horowitz
+    q = qftedu.Problem(horowitz.plant, horowitz.frequencies, tracking=horowitz.problem.tracking)
+    assert q.limit("tracking") == horowitz.frequencies.max()
+    q = qftedu.Problem(horowitz.plant, horowitz.frequencies, tracking=horowitz.problem.tracking, tracking_max_frequency=5.0)
+    assert q.limit("tracking") == 5.0 and q.bound_sets["tracking"].w.max() <= 5.0
+    grid = analysis.dense_grid(q)
+    assert grid.size == 400 and np.isclose(grid[0], q.frequencies.min() / 10) and np.isclose(grid[-1], q.frequencies.max() * 10)
+    assert analysis.validate(q, horowitz.controller, horowitz.prefilter, n_random=5).curves["tracking |F T|"][0].max() <= 5.0
     with pytest.raises(ValueError, match="unknown spec 'margin'"):
         qftedu.Problem(t1.plant, t1.frequencies, margin=1.2, max_frequency={"margin": 10.0})
     with pytest.raises(ValueError, match="no input_disturbance spec"):

@@ -61,11 +61,14 @@ def _family(rng, scale):
                    f"ωn ∈ [{w0:.3g}, {w0 * rw:.3g}]"), 1
 
 
-def random_problem(seed: int, max_tries: int = 50) -> RandomProblem:
-    """A random well-posed problem (see the module), reproducible from ``seed``."""
+def random_problem(seed: int, max_tries: int = 50, time_scale: float = 1.0) -> RandomProblem:
+    """A random well-posed problem (see the module), reproducible from ``seed``; ``time_scale``
+    multiplies every frequency of the draw (s → s/time_scale: the same problem in other units)."""
+    if not (np.isfinite(time_scale) and time_scale > 0):
+        raise ValueError(f"time_scale must be a positive number, got {time_scale!r}")
     rng = np.random.default_rng(seed)
     for _ in range(max_tries):
-        scale = 10 ** rng.uniform(-2, 2)
+        scale = time_scale * 10 ** rng.uniform(-2, 2)
         plant, text, plant_type = _family(rng, scale)
         P0 = plant.tf()
         # K0: crossing over where the family's slowest plant has unit loop gain with a lead of ~40°
