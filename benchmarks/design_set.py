@@ -5,7 +5,8 @@ theirs; for the random problems, the share designed and validated. Each design's
 (coefficients), so a test can validate them again.
 
 Usage: python benchmarks/design_set.py [--seeds N] [--only-random] [NAME ...]
-(writes benchmarks/design_set.json; --only-random replaces only its random problems' results)
+(writes benchmarks/design_set.json; --only-random replaces only its random problems' results;
+--markdown prints the file's table as chapter 08 shows it)
 """
 from __future__ import annotations
 
@@ -66,6 +67,21 @@ def measure(names=None, seeds: int = 20) -> dict:
                                              mean_s=sum(times) / max(len(times), 1), failures=failures)}
 
 
+def markdown(result) -> str:
+    """The problems' rows as the markdown table of chapter 08 (a test checks the chapter holds exactly
+    this table for benchmarks/design_set.json: ``python benchmarks/design_set.py --markdown`` prints it)."""
+    lines = ["| problem | time (s) | HF gain, ours | published (or manual) | ratio | worst excess, ours (dB) "
+             "| theirs (dB) | chosen |", "|---|---|---|---|---|---|---|---|"]
+    for r in result["problems"]:
+        if r["k"] is None:
+            lines.append(f"| {r['name']} | {r['seconds']:.0f} | none | {r['published_k']:.4g} | — | — "
+                         f"| {r['published_worst_db']:+.3f} | {r['error']} |")
+        else:
+            lines.append(f"| {r['name']} | {r['seconds']:.0f} | {r['k']:.4g} | {r['published_k']:.4g} | {r['ratio']:.2f} "
+                         f"| {r['worst_db']:+.3f} | {r['published_worst_db']:+.3f} | {r['method']} |")
+    return "\n".join(lines)
+
+
 def table(result) -> str:
     lines = [f"{'problem':<40s} {'time s':>7s} {'k ours':>11s} {'k published':>12s} {'ratio':>6s} "
              f"{'worst dB':>9s} {'theirs dB':>9s}  method"]
@@ -90,6 +106,9 @@ if __name__ == "__main__":
         seeds = int(args[i + 1])
         del args[i:i + 2]
     out = ROOT / "benchmarks" / "design_set.json"
+    if "--markdown" in args:
+        print(markdown(json.loads(out.read_text())))
+        sys.exit()
     if "--only-random" in args:       # the random problems alone, into the file's other results
         args.remove("--only-random")
         result = json.loads(out.read_text()) if out.exists() else {"problems": []}

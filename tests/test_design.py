@@ -37,7 +37,9 @@ def _direct_db(problem, K, F, params, w):
     T, S = np.abs(L / (1 + L)), np.abs(1 / (1 + L))
     out = {}
     if problem.margin is not None:
-        out["margin"] = 20 * np.log10(T.max() / problem.margin)
+        M = problem.margin
+        M = np.abs(M(1j * w))[:, None] if hasattr(M, "num") else np.min(M)   # an array: its strictest
+        out["margin"] = 20 * np.log10((T / M).max())
     if problem.sensitivity is not None:
         m = w <= problem.limit("sensitivity")
         W = np.abs(problem.sensitivity(1j * w[m])) if hasattr(problem.sensitivity, "num") else problem.sensitivity
@@ -51,6 +53,9 @@ def _direct_db(problem, K, F, params, w):
         FT = np.abs(F(1j * w[m]))[:, None] * T[m] if F is not None else None
         if FT is not None:
             out["tracking"] = 20 * np.log10(max((FT / up).max(), (lo / FT).max()))
+        else:   # K alone: the spread of |T| over the plants within the corridor's width
+            out["tracking spread"] = (20 * np.log10(T[m].max(axis=1) / T[m].min(axis=1))
+                                      - 20 * np.log10(up[:, 0] / lo[:, 0])).max()
     return out
 
 
@@ -195,3 +200,47 @@ def test_published_benchmark_controllers_as_validated():
         w = np.geomspace(1e-3, 1e3, 4000)
         for spec, ex in _direct_db(b.problem, K, None, params, w).items():
             assert ex <= 1e-3, (name, spec)
+
+
+def test_the_benchmark_table_is_backed_by_its_designs():
+    """benchmarks/design_set.json (the table `make bench` prints and chapter 08 shows) stores every
+    design it reports: each K (and F) passes validation on its problem, again, by closed-loop roots
+    of plants drawn with another seed and by direct evaluation over a dense grid; its gain and ratio
+    are what the table says; and it is no larger than the published controller's wherever that
+    controller itself passes validation."""
+    import json
+    from pathlib import Path
+
+    table = json.loads((Path(__file__).resolve().parent.parent / "benchmarks" / "design_set.json").read_text())
+    rows = {r["name"]: r for r in table["problems"]}
+    assert set(rows) == {b.name for b in benchmarks()}
+    for b in benchmarks():
+        r = rows[b.name]
+        assert r["k"] is not None, b.name
+        K = control.tf(*r["K"])
+        F = control.tf(*r["F"]) if r["F"] is not None else None
+        assert r["k"] == pytest.approx(high_frequency_gain(K, b.problem.frequencies.max())[0], rel=1e-9)
+        assert r["ratio"] == pytest.approx(r["k"] / b.published_high_frequency_gain, rel=1e-9)
+        assert analysis.validate(b.problem, K, F, n_random=50, seed=7, check_stability=False).ok, b.name
+        params = b.problem.plant.random(60, seed=8)
+        assert _roots_stable(K, b.problem.plant, params), b.name
+        w = np.geomspace(b.problem.frequencies.min() / 10, b.problem.frequencies.max() * 10, 1500)
+        for spec, ex in _direct_db(b.problem, K, F, params, w).items():
+            assert ex <= 0.01, (b.name, spec)
+        assert r["ratio"] <= 1.0 or not analysis.validate(b.problem, b.published, n_random=50).ok, b.name
+
+
+def test_chapter_08_shows_the_measured_benchmark_table():
+    """Chapter 08's benchmark table is the one benchmarks/design_set.json holds, row for row."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    spec = importlib.util.spec_from_file_location("design_set", root / "benchmarks" / "design_set.py")
+    design_set = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(design_set)
+    expected = design_set.markdown(json.loads((root / "benchmarks" / "design_set.json").read_text()))
+    nb = json.loads((root / "chapters" / "08-fixed-structure-controllers.ipynb").read_text())
+    text = "\n".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "markdown")
+    assert expected in text

@@ -209,3 +209,28 @@ def test_roll_off_makes_an_ideal_controller_proper_and_changes_little_below_cros
     assert fx.roll_off(1 / (s + 1), 10.0) is not None
     with pytest.raises(ValueError, match="crossover"):
         fx.roll_off(K, crossover=0)
+
+
+@pytest.mark.parametrize("c", [1.0, 1e6, 1e-6])
+def test_stable_parameters_at_any_time_scale(c):
+    """Closed-loop stability of many PIDs and PDD2s at once, against np.roots of each characteristic
+    polynomial at time scale 1, for the same loops in other units (s → s/c: K(s/c)·P(s/c))."""
+    rng = np.random.default_rng(4)
+    P1 = control.tf([1.0], [1.0, 0.4, 4.0, 0.0])   # type 1 with a lightly damped pair
+
+    def in_units(poly):   # p(s/c): the coefficient of s^k divided by c^k
+        return np.asarray(poly, float) * c ** -np.arange(len(poly) - 1, -1, -1.0)
+    Pc = control.tf(in_units(P1.num[0][0]), in_units(P1.den[0][0]))
+    w = np.geomspace(0.01, 100, 7)
+    assert np.allclose(qftedu.systems.frequency_response(Pc, c * w), qftedu.systems.frequency_response(P1, w))
+    for name, powers in (("pid", np.array([0, -1, 1])), ("pdd2", np.array([0, 1, 2]))):
+        st = fx.structure(name)
+        X = np.exp(rng.uniform(-3, 3, (400, 3)))
+        truth = []
+        for x in X:
+            L = st.tf(x) * P1
+            r = np.roots(np.polyadd(L.num[0][0], L.den[0][0]))
+            truth.append(bool(np.all(r.real < -1e-6 * np.abs(r))))
+        Xc = X * c ** -powers.astype(float)       # K(s/c): each parameter of s^p divided by c^p
+        assert 40 < sum(truth) < 360, sum(truth)
+        assert fx.stable_parameters(st, Xc, Pc).tolist() == truth, name

@@ -228,7 +228,8 @@ def _exact_scale(ok, x, steps_db=(0.0, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0), tol_db
 def stable_parameters(st: Structure, X, P0) -> np.ndarray:
     """Closed-loop stability of every parameter set (rows of X) on the plant P0 (a Rational or
     TransferFunction), all at once: every root of d_K·d_P + n_K·n_P (companion-matrix eigenvalues)
-    with real part below −10⁻⁶ of its modulus (a loop on the edge of stability is not accepted)."""
+    with real part below −10⁻⁶ of its modulus (a loop on the edge of stability is not accepted), at
+    any time scale."""
     P0 = as_siso(P0, "nominal")
     num, den = np.asarray(P0.num, float), np.asarray(P0.den, float)
     nK = st.numerator(X)
@@ -237,14 +238,19 @@ def stable_parameters(st: Structure, X, P0) -> np.ndarray:
     char_x = nK @ terms
     deg = max(base.size, char_x.shape[1])
     C = np.pad(char_x, ((0, 0), (deg - char_x.shape[1], 0))) + np.pad(base, (deg - base.size, 0))
-    lead = np.abs(C[:, 0]) > 1e-12 * np.abs(C).max(axis=1)
+    lead = C[:, 0] != 0
     out = np.zeros(C.shape[0], dtype=bool)
     if deg == 1:
         return np.ones(C.shape[0], dtype=bool)
     good = np.flatnonzero(lead)
-    Cn = C[good] / C[good, :1]
+    Cn = C[good, 1:] / C[good, :1]
+    # in σ = s/c, c the largest |a_i|^(1/i) of the monic s^n + a_1 s^(n−1) + … (every root within 2c,
+    # Fujiwara): coefficients of one size at any time scale; the roots' signs are the same
+    i = np.arange(1, deg)
+    c = np.max(np.abs(Cn) ** (1.0 / i), axis=1)
+    Cn = Cn / np.where(c > 0, c, 1.0)[:, None] ** i
     comp = np.zeros((good.size, deg - 1, deg - 1))
-    comp[:, 0, :] = -Cn[:, 1:]
+    comp[:, 0, :] = -Cn
     comp[:, np.arange(1, deg - 1), np.arange(deg - 2)] = 1.0
     r = np.linalg.eigvals(comp)
     out[good] = np.all(r.real < -1e-6 * np.abs(r), axis=1)
