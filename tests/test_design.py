@@ -244,3 +244,25 @@ def test_chapter_08_shows_the_measured_benchmark_table():
     nb = json.loads((root / "chapters" / "08-fixed-structure-controllers.ipynb").read_text())
     text = "\n".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "markdown")
     assert expected in text
+
+
+def test_the_acc_benchmark_margin_alone_leaves_the_spring_undamped():
+    """What chapter 08 says of the ACC benchmark's stored design: every closed loop is stable, but its
+    least damping over the box is 10⁻⁷…3·10⁻⁶ (the toolbox's controller: 0.0025…0.02) — the margin
+    spec alone does not ask for more."""
+    import json
+    from pathlib import Path
+
+    table = json.loads((Path(__file__).resolve().parent.parent / "benchmarks" / "design_set.json").read_text())
+    row = next(r for r in table["problems"] if r["name"] == "ACC benchmark")
+    b = benchmarks(["ACC benchmark"])[0]
+    ours, theirs = [], []
+    for k in np.linspace(0.5, 2.0, 7):
+        P = b.problem.plant.tf(k=k)
+        for K, out in ((control.tf(*row["K"]), ours), (b.published, theirs)):
+            L = K * P
+            r = np.roots(np.polyadd(L.num[0][0], L.den[0][0]))
+            assert np.all(r.real < 0)
+            out.append(np.min(-r.real / np.abs(r)))
+    assert 5e-8 < min(ours) and max(ours) < 5e-6
+    assert 2e-3 < min(theirs) and max(theirs) < 3e-2
