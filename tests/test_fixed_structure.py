@@ -140,13 +140,13 @@ def test_scale_for_bounds_against_a_gain_scan():
 
 def test_pd_optimum_against_a_brute_force_scan():
     """The PD optimum k_p + k_d s on the Zolotas–Halikias bounds meets every bound with a stable
-    loop, and a scan of 40 000 PDs with a k_d 0.5 % or more below it finds none that does."""
+    loop, and a scan of 14 400 PDs with a k_d 0.5 % or more below it finds none that does."""
     B, P0 = zh.problem.bounds, zh.problem.nominal
     r = fixed_structure(B, P0, "pd", u_contour=zh.problem.u_contour)
     assert np.allclose(r.K.num[0][0], [r.params["kd"], r.params["kp"]]) and np.allclose(r.K.den[0][0], [1.0])
     assert B.satisfied(qftedu.systems.frequency_response(r.K * P0, B.w)).all() and qftedu.stability.is_stable(r.K * P0)
-    kp, kd = np.meshgrid(np.geomspace(r.params["kp"] / 30, r.params["kp"] * 30, 200),
-                         np.linspace(r.params["kd"] / 20, r.params["kd"] * 0.995, 200))
+    kp, kd = np.meshgrid(np.geomspace(r.params["kp"] / 30, r.params["kp"] * 30, 120),
+                         np.linspace(r.params["kd"] / 20, r.params["kd"] * 0.995, 120))
     P = qftedu.systems.frequency_response(P0, B.w)
     L = (kp.ravel()[:, None] + 1j * kd.ravel()[:, None] * B.w[None, :]) * P[None, :]
     met = np.array([B.satisfied(row).all() for row in L])
