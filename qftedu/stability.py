@@ -27,15 +27,19 @@ of the closed-loop characteristic polynomial N + D.
 Every function takes a ``control.TransferFunction`` and raises ``ValueError`` for a loop that passes
 through the critical point (the closed loop then has a pole on the imaginary axis, which no count can
 classify) or so close to it that the count and the closed-loop roots disagree, and for a pole-zero
-cancellation on the imaginary axis.
+cancellation on the imaginary axis. :func:`open_loop_rhp_poles`, :func:`closed_loop_rhp_poles` and
+:func:`is_stable` also take a discrete-time loop (dt > 0), decided by the same rule in its bilinear
+w-plane (:func:`~qftedu.systems.w_plane`), where the unit circle becomes the imaginary axis; the
+crossing and margin functions take continuous-time loops only.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import control
 import numpy as np
 
-from .systems import AXIS_GROUP_TOL, Factored, Rational, as_siso, factored, poly_roots, snap_to_axis
+from .systems import AXIS_GROUP_TOL, Factored, Rational, as_siso, factored, poly_roots, snap_to_axis, w_plane
 
 __all__ = [
     "Crossing", "CrossingCount", "critical_line_crossings", "nichols_crossings",
@@ -195,9 +199,16 @@ def _arcs(lp: _Loop):
     return arcs
 
 
+def _continuous(L):
+    """A discrete-time loop's w-plane image (:func:`~qftedu.systems.w_plane`: as many right-half-plane
+    poles, open and closed loop, as L has outside the unit circle); any other L as it is."""
+    return w_plane(L) if isinstance(L, control.TransferFunction) and L.dt not in (0, None) else L
+
+
 def open_loop_rhp_poles(L) -> int:
-    """P: the number of poles of L with positive real part (imaginary-axis poles not counted)."""
-    return _loop(L).P
+    """P: the number of poles of L with positive real part (imaginary-axis poles not counted); for a
+    discrete-time L (dt > 0), its poles outside the unit circle."""
+    return _loop(_continuous(L)).P
 
 
 def _even_odd(c: np.ndarray):
@@ -424,7 +435,12 @@ def closed_loop_rhp_poles(L) -> int:
     an answer: when double precision cannot tell on which side of the axis some open-loop pole lies
     (nearly repeated poles by the axis: the count's P is what is uncertain) while it can for every
     closed-loop root, the roots decide.
+
+    A discrete-time loop (dt > 0) is decided in its w-plane (:func:`~qftedu.systems.w_plane`): Z
+    then counts closed-loop poles outside the unit circle, and a frequency in an error message is
+    the w-plane frequency ν = (2/T)·tan(ωT/2) rad/s.
     """
+    L = _continuous(L)
     try:
         return nichols_crossings(L).closed_loop_rhp_poles
     except UndecidedLoopError as err:
@@ -436,7 +452,8 @@ def closed_loop_rhp_poles(L) -> int:
 
 def is_stable(L) -> bool:
     """True if the unity-feedback closed loop L/(1+L) has no right-half-plane pole (Nichols rule);
-    the errors and the one decided disagreement as :func:`closed_loop_rhp_poles`."""
+    for a discrete-time L, no pole outside the unit circle. The errors and the one decided
+    disagreement as :func:`closed_loop_rhp_poles`."""
     return closed_loop_rhp_poles(L) == 0
 
 

@@ -16,7 +16,7 @@ from . import _checks
 
 __all__ = [
     "Rational", "as_siso", "frequency_response", "phase_deg", "default_frequencies", "closed_loop_poles",
-    "minimum_phase_factor", "poly_roots", "snap_to_axis", "Factored", "factored",
+    "minimum_phase_factor", "poly_roots", "snap_to_axis", "Factored", "factored", "w_plane",
 ]
 
 #: Roots with |Re| ≤ AXIS_TOL·|root| are taken to lie on the imaginary axis. Relative to each root's
@@ -170,6 +170,56 @@ def as_siso(L, name: str = "L", allow_improper: bool = False) -> Rational:
         )
     lead = den[0]
     return Rational(num / lead, den / lead, name)
+
+
+def w_plane(L) -> control.TransferFunction:
+    """A discrete-time SISO loop L(z) (sampling period T = ``L.dt`` s; 1 when unspecified) in the
+    bilinear w-plane: L̂(w) = L(z) at z = (1 + wT/2)/(1 − wT/2), a continuous-time rational function.
+
+    The map takes the unit circle onto the imaginary axis (z = e^{jωT} to w = jν, ν = (2/T)·tan(ωT/2),
+    rad/s: ν ≈ ω well below the Nyquist frequency π/T, ν → ∞ at it) and the inside of the circle
+    onto the left half-plane, so L̂ has as many right-half-plane poles as L has poles outside the
+    unit circle, and the unity-feedback loop around L̂ as many as the one around L: the continuous
+    Nichols rule decides a discrete loop's stability. Raises ``ValueError`` for a loop that is not
+    discrete, not SISO or improper, or has a pole at z = −1 (on the unit circle at the Nyquist
+    frequency, where w is infinite).
+    """
+    if not isinstance(L, control.TransferFunction):
+        raise TypeError(f"L must be a control.TransferFunction, got {type(L).__name__}")
+    if L.dt in (0, None):
+        raise ValueError("w_plane takes a discrete-time loop (dt > 0 or True), got a continuous-time one")
+    if L.ninputs != 1 or L.noutputs != 1:
+        raise ValueError(f"L must be SISO, got {L.noutputs} outputs x {L.ninputs} inputs")
+    T = 1.0 if L.dt is True else float(L.dt)
+    num, den = _strip(L.num[0][0]), _strip(L.den[0][0])
+    if not (np.all(np.isfinite(num)) and np.all(np.isfinite(den)) and np.any(den)):
+        raise ValueError(f"L has non-finite coefficients or a zero denominator: num {num}, den {den}")
+    if np.any(num) and num.size > den.size:
+        raise ValueError(f"L is improper in z (numerator degree {num.size - 1} > denominator degree {den.size - 1}): "
+                         "a causal discrete loop is proper")
+    n = den.size - 1
+    up, down = np.array([1.0, 1.0]), np.array([-1.0, 1.0])      # 1 + u and 1 − u, u = wT/2
+
+    def mapped(c):   # Σ c_k z^k · (1 − u)^n at z = (1 + u)/(1 − u)
+        c = np.pad(c, (n + 1 - c.size, 0))
+        out = np.zeros(n + 1)
+        for i, ck in enumerate(c):        # c[i] multiplies z^(n − i)
+            k = n - i
+            out = np.polyadd(out, ck * np.polymul(_power(up, k), _power(down, n - k)))
+        return out
+    N, D = mapped(num), mapped(den)
+    if abs(D[0]) <= 1e-12 * np.abs(D).max():   # (z + 1) in the denominator: its u^n term cancels
+        raise ValueError("L has a pole at z = −1 (on the unit circle at the Nyquist frequency π/T): its w-plane image "
+                         "is improper, and its closed loop is on the edge of stability there")
+    scale = (T / 2) ** np.arange(n, -1, -1.0)       # u^k = (T/2)^k w^k
+    return control.tf(N * scale, D * scale)
+
+
+def _power(p, k: int) -> np.ndarray:
+    out = np.array([1.0])
+    for _ in range(k):
+        out = np.polymul(out, p)
+    return out
 
 
 def frequency_response(L, w) -> np.ndarray:
