@@ -20,7 +20,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def _coefficients(G) -> list:
     """[numerator, denominator] of a SISO TransferFunction (highest power first), for the JSON file:
-    tests/test_design_set.py validates the stored designs again."""
+    tests/test_design.py validates the stored designs again."""
     return [[float(v) for v in G.num[0][0]], [float(v) for v in G.den[0][0]]]
 
 

@@ -44,6 +44,7 @@ import numpy as np
 from . import _checks, prefilter as _prefilter
 from .analysis import Report, dense_grid, samples, validate
 from .problem import Problem
+from .shaping.elements import complex_pole, controller, integrator, real_pole
 from .shaping.fixed import fixed_structure
 from .shaping.lp import linear_program
 from .systems import as_siso, frequency_response
@@ -288,13 +289,12 @@ _ROLL_STEPS = (1.5, 2.5, 4.0, 6.5, 10.0)
 _ROLL_DAMPINGS = (None, 0.5)
 
 
-def _roll_off(n: int, wr: float, zeta=None) -> control.TransferFunction:
-    """n roll-off poles at ``wr`` (rad/s): 1/(1 + s/wr)^n, or with ``zeta`` a pair
-    1/(s²/wr² + 2ζ s/wr + 1) and the other n − 2 real."""
-    G = control.tf([1.0], [1.0])
+def _roll_off(n: int, wr: float, zeta=None) -> list:
+    """n roll-off poles at ``wr`` (rad/s), as shaping elements: real poles 1/(1 + s/wr), or with
+    ``zeta`` a pair 1/(s²/wr² + 2ζ s/wr + 1) and the other n − 2 real."""
     if zeta is not None and n >= 2:
-        G, n = control.tf([1.0], [1.0 / wr ** 2, 2.0 * zeta / wr, 1.0]), n - 2
-    return G * control.tf([1.0], [1.0 / wr, 1.0]) ** n if n else G
+        return [complex_pole(wr, zeta)] + [real_pole(wr)] * (n - 2)
+    return [real_pole(wr)] * n
 
 
 def _roll_poles(structure: str, t: int, r: int) -> int:
@@ -311,9 +311,7 @@ def _fixed_candidate(B, P0, u, structure, t, r, roll, zeta=None, **options):
     n = _roll_poles(structure, t, r)
     if n < 0:
         raise ValueError(f"a {structure} with {t} integrator(s) cannot have relative degree {r}")
-    G = _roll_off(n, roll, zeta)
-    if e:
-        G = G * control.tf([1.0], [1.0, 0.0]) ** e
+    G = controller(_roll_off(n, roll, zeta) + ([integrator(e)] if e else []))
     return fixed_structure(B, P0 * G, structure, u_contour=u, **options).K * G
 
 

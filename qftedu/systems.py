@@ -198,14 +198,13 @@ def w_plane(L) -> control.TransferFunction:
         raise ValueError(f"L is improper in z (numerator degree {num.size - 1} > denominator degree {den.size - 1}): "
                          "a causal discrete loop is proper")
     n = den.size - 1
-    up, down = np.array([1.0, 1.0]), np.array([-1.0, 1.0])      # 1 + u and 1 − u, u = wT/2
 
-    def mapped(c):   # Σ c_k z^k · (1 − u)^n at z = (1 + u)/(1 − u)
+    def mapped(c):   # Σ c_k z^k · (1 − u)^n at z = (1 + u)/(1 − u), u = wT/2
         c = np.pad(c, (n + 1 - c.size, 0))
         out = np.zeros(n + 1)
-        for i, ck in enumerate(c):        # c[i] multiplies z^(n − i)
+        for i, ck in enumerate(c):        # c[i] multiplies z^(n − i): (1 + u)^k (1 − u)^(n − k)
             k = n - i
-            out = np.polyadd(out, ck * np.polymul(_power(up, k), _power(down, n - k)))
+            out = np.polyadd(out, ck * (-1.0) ** (n - k) * np.poly(np.r_[-np.ones(k), np.ones(n - k)]))
         return out
     N, D = mapped(num), mapped(den)
     if abs(D[0]) <= 1e-12 * np.abs(D).max():   # (z + 1) in the denominator: its u^n term cancels
@@ -213,13 +212,6 @@ def w_plane(L) -> control.TransferFunction:
                          "is improper, and its closed loop is on the edge of stability there")
     scale = (T / 2) ** np.arange(n, -1, -1.0)       # u^k = (T/2)^k w^k
     return control.tf(N * scale, D * scale)
-
-
-def _power(p, k: int) -> np.ndarray:
-    out = np.array([1.0])
-    for _ in range(k):
-        out = np.polymul(out, p)
-    return out
 
 
 def frequency_response(L, w) -> np.ndarray:

@@ -266,3 +266,13 @@ def test_the_acc_benchmark_margin_alone_leaves_the_spring_undamped():
             out.append(np.min(-r.real / np.abs(r)))
     assert 5e-8 < min(ours) and max(ours) < 5e-6
     assert 2e-3 < min(theirs) and max(theirs) < 3e-2
+
+
+def test_the_published_zolotas_halikias_pid_fails_validation_at_any_scale_tried():
+    """What chapter 08 says of the one ratio above 1: Zolotas and Halikias's PID misses the tracking
+    spread between the design frequencies, by 0.37 dB as published and still at 1.3 times its gain."""
+    b = benchmarks(["Zolotas-Halikias"])[0]
+    rep = analysis.validate(b.problem, b.published, check_stability=False)
+    assert 0.36 < rep.excess("tracking spread") < 0.38
+    for scale in (1.05, 1.1, 1.2, 1.3):
+        assert analysis.validate(b.problem, b.published * scale, check_stability=False).excess("tracking spread") > 0.005
