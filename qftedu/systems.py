@@ -16,7 +16,7 @@ from . import _checks
 
 __all__ = [
     "Rational", "as_siso", "frequency_response", "phase_deg", "default_frequencies", "closed_loop_poles",
-    "minimum_phase_factor", "poly_roots", "snap_to_axis", "Factored", "factored", "w_plane",
+    "minimum_phase_factor", "poly_roots", "snap_to_axis", "Factored", "factored", "w_plane", "z_plane",
 ]
 
 #: Roots with |Re| ≤ AXIS_TOL·|root| are taken to lie on the imaginary axis. Relative to each root's
@@ -198,20 +198,57 @@ def w_plane(L) -> control.TransferFunction:
         raise ValueError(f"L is improper in z (numerator degree {num.size - 1} > denominator degree {den.size - 1}): "
                          "a causal discrete loop is proper")
     n = den.size - 1
-
-    def mapped(c):   # Σ c_k z^k · (1 − u)^n at z = (1 + u)/(1 − u), u = wT/2
-        c = np.pad(c, (n + 1 - c.size, 0))
-        out = np.zeros(n + 1)
-        for i, ck in enumerate(c):        # c[i] multiplies z^(n − i): (1 + u)^k (1 − u)^(n − k)
-            k = n - i
-            out = np.polyadd(out, ck * (-1.0) ** (n - k) * np.poly(np.r_[-np.ones(k), np.ones(n - k)]))
-        return out
-    N, D = mapped(num), mapped(den)
+    N, D = _bilinear(num, n, -1.0), _bilinear(den, n, -1.0)    # in u = wT/2
     if abs(D[0]) <= 1e-12 * np.abs(D).max():   # (z + 1) in the denominator: its u^n term cancels
         raise ValueError("L has a pole at z = −1 (on the unit circle at the Nyquist frequency π/T): its w-plane image "
                          "is improper, and its closed loop is on the edge of stability there")
     scale = (T / 2) ** np.arange(n, -1, -1.0)       # u^k = (T/2)^k w^k
     return control.tf(N * scale, D * scale)
+
+
+def z_plane(L, T) -> control.TransferFunction:
+    """The inverse of :func:`w_plane`: a continuous-time SISO L̂(w), read as a w-plane function, as the
+    discrete-time L(z) = L̂(w) at w = (2/T)(z − 1)/(z + 1), with sampling period ``T`` (s, positive).
+
+    L(e^{jωT}) = L̂(jν), ν = (2/T)·tan(ωT/2), exactly (no pre-warping: the bilinear map is the design
+    map, not an approximation of a continuous controller); a right-half-plane pole of L̂ becomes a pole
+    outside the unit circle, and each unit of L̂'s relative degree a zero at z = −1. Raises
+    ``ValueError`` for an improper L̂ (its image would have a pole at z = −1, at the Nyquist frequency).
+    """
+    r = as_siso(L)
+    T = _checks.real(T, "T (sampling period, s)", positive=True)
+    n = r.den.size - 1
+    scale = (2 / T) ** np.arange(n, -1, -1.0)      # w^k = (2/T)^k u^k
+    num = np.pad(r.num, (n + 1 - r.num.size, 0)) * scale
+    N, D = _bilinear(num, n, 1.0), _bilinear(r.den * scale, n, 1.0)
+    Lz = control.tf(N / D[0], D / D[0], T)
+    # the expanded coefficients in z must still carry L: poles and zeros clustered near z = 1 (far below
+    # the Nyquist frequency) are lost in them at high order
+    nu = default_frequencies(r, 200)
+    nu = nu[nu < 1e6 / T]
+    z = (1 + 0.5j * nu * T) / (1 - 0.5j * nu * T)
+    want = r(1j * nu)
+    got = np.polyval(N, z) / np.polyval(D, z)
+    err = np.abs(got - want) / np.maximum(np.abs(want), 1e-300)
+    if np.any(err > 1e-6):
+        i = int(np.argmax(err))
+        raise ValueError(f"{r.name} (order {n}) cannot be held in expanded coefficients of z at T = {T:g} s: at "
+                         f"ν = {nu[i]:.4g} rad/s they give it with a relative error of {err[i]:.2g} (its poles and zeros "
+                         "crowd near z = 1, far below the Nyquist frequency); lower its order or sample more slowly")
+    return Lz
+
+
+def _bilinear(c: np.ndarray, n: int, root: float) -> np.ndarray:
+    """Σ_k c_k x^k of degree ≤ n (highest first) under a bilinear substitution, cleared of its
+    denominator: Σ_k c_k (x − root)^k (x + root)^(n − k) · (−1 if root < 0 else 1)^(n − k).
+    root = −1: z = (1 + u)/(1 − u) times (1 − u)^n; root = +1: u = (z − 1)/(z + 1) times (z + 1)^n."""
+    c = np.pad(c, (n + 1 - c.size, 0))
+    sign = -1.0 if root < 0 else 1.0
+    out = np.zeros(n + 1)
+    for i, ck in enumerate(c):          # c[i] multiplies x^(n − i)
+        k = n - i
+        out = np.polyadd(out, ck * sign ** (n - k) * np.poly(np.r_[np.full(k, root), np.full(n - k, -root)]))
+    return out
 
 
 def frequency_response(L, w) -> np.ndarray:
