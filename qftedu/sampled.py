@@ -26,7 +26,7 @@ from .systems import _bilinear, _trim, as_siso, poly_roots, w_plane, z_plane
 from .uncertainty import UncertainPlant, _check_frequencies
 
 __all__ = ["nyquist_frequency", "w_frequency", "real_frequency", "zoh", "SampledPlant", "w_problem",
-           "controller", "validate", "hybrid_step"]
+           "controller", "validate", "hybrid_response", "step_reference", "hybrid_step"]
 
 
 def nyquist_frequency(T) -> float:
@@ -95,6 +95,16 @@ class _Zoh:
             return np.polyval(self.num, z) / (np.polyval(self.rest, z) * (2 * u / (1 - u)) ** self.mp * z ** self.d)
 
 
+def _strip_rounding(num: np.ndarray) -> np.ndarray:
+    """num without its leading coefficients that are rounding of the difference of two characteristic
+    polynomials (below 1e-12 of the largest: the ZOH equivalent of a strictly proper G has no z^n term)."""
+    big = np.abs(num).max() if num.size else 0.0
+    k = 0
+    while k < num.size - 1 and abs(num[k]) <= 1e-12 * big:
+        k += 1
+    return num[k:]
+
+
 def _zoh(G, T, delay) -> _Zoh:
     r = as_siso(G, "G")
     T = _checks.real(T, "T (sampling period, s)", positive=True)
@@ -106,8 +116,17 @@ def _zoh(G, T, delay) -> _Zoh:
     num_t, den_t = num_t / den_t[0], den_t / den_t[0]
     _, zeros_at_0 = _trim(num_t)
     den_s, poles_at_0 = _trim(den_t)
-    Gz = control.sample_system(control.tf(num_t, den_t), 1.0, "zoh")
-    num = np.ravel(Gz.num[0][0]) / np.ravel(Gz.den[0][0])[0]
+    # the hold: x[k + 1] = Ad x[k] + Bd u[k] over one period, from the exponential of the augmented
+    # matrix [[A, B], [0, 0]]; then num(z) = det(zI − Ad + Bd C) − (1 − D)·det(zI − Ad)
+    if n:
+        M = np.zeros((n + 1, n + 1))           # [[A, B], [0, 0]], A in controllable canonical form
+        M[0, :n], M[np.arange(1, n), np.arange(n - 1)], M[0, n] = -den_t[1:], 1.0, 1.0
+        C, D = num_t[1:] - num_t[0] * den_t[1:], num_t[0]
+        E = expm(M)
+        Ad, Bd = E[:n, :n], E[:n, n:]
+        num = _strip_rounding(np.real(np.poly(Ad - Bd @ C[None, :])) + (D - 1.0) * np.real(np.poly(Ad)))
+    else:
+        num = np.atleast_1d(num_t[0])
     if zeros_at_0 and num.size > 1:      # DC gain 0: a factor (z − 1), exact
         num = np.polymul(np.polydiv(num, [1.0, -1.0])[0], [1.0, -1.0])
     rest = np.real(np.poly(np.exp(poly_roots(den_s)))) if den_s.size > 1 else np.ones(1)
@@ -125,7 +144,7 @@ def zoh(G, T, delay: int = 0) -> control.TransferFunction:
 class SampledPlant(UncertainPlant):
     """An uncertain continuous plant behind a ZOH, sampled every ``T`` s with ``delay`` whole samples of
     computational delay, seen in the w-plane: :meth:`response` at w-plane frequencies ν (rad/s) is
-    P_ZOH(e^{jωT}) at ω = :func:`real_frequency`\\ (ν, T), and :meth:`tf` is the w-plane image of
+    P_ZOH(e^{jωT}) at ω = real_frequency(ν, T), and :meth:`tf` is the w-plane image of
     :meth:`discrete` (:func:`~qftedu.systems.w_plane`). The parameters, ranges and nominal are
     ``plant``'s; ``plant`` must have a TransferFunction (a rational model: a delay of whole samples
     is ``delay``). Its right-half-plane poles are the ZOH equivalents' poles outside the unit circle,
@@ -208,7 +227,7 @@ def w_problem(problem: Problem, T, delay: int = 1, **specs) -> Problem:
     """The sampled version of a continuous ``problem``, posed in the w-plane: its plant behind a ZOH
     sampled every ``T`` s with ``delay`` whole samples of computational delay (:class:`SampledPlant`),
     its design, margin and limit frequencies (real ω, rad/s, each below π/T) moved to ν =
-    :func:`w_frequency`\ (ω, T), and its specs as follows (``specs``, by name — ``margin``,
+    w_frequency(ω, T), and its specs as follows (``specs``, by name — ``margin``,
     ``tracking``, ``sensitivity``, ``input_disturbance``, ``control_effort`` — replace the problem's).
 
     * margin and disturbance or effort weights given as numbers or arrays: unchanged (a linear
@@ -291,46 +310,75 @@ def validate(problem: Problem, K, F=None, n_random: int = 300, seed: int = 0, po
     return rep
 
 
-def hybrid_step(G, K, T, F=None, delay: int = 1, samples: int = 200, substeps: int = 16):
-    """The step response of the sampled-data loop: reference r = 1 through the digital prefilter
-    ``F`` (default 1), error e[k] = F r[k] − y(kT) into the digital controller ``K`` (dt = ``T``), its
-    output held by a zero-order hold for one period and applied ``delay`` samples late to the
-    continuous plant ``G`` (a continuous TransferFunction), simulated exactly between the samples
-    (matrix exponential over T/``substeps``). Nothing here uses the w-plane or :func:`zoh`: it is an
-    independent check of a design. Returns ``(t, y)``: ``samples``·``substeps`` + 1 times (s) and the
-    continuous output y(t), whose every ``substeps``-th value is y at a sampling instant."""
+def _discrete(H, T: float, name: str):
+    if not isinstance(H, control.TransferFunction) or H.dt in (0, None):
+        raise ValueError(f"{name} must be a discrete-time TransferFunction (dt = {T:g} s)")
+    if H.dt is not True and not np.isclose(float(H.dt), T, rtol=1e-12):
+        raise ValueError(f"{name} is sampled every {H.dt:g} s, not every T = {T:g} s")
+    return H
+
+
+def hybrid_response(G, K, T, reference, delay: int = 1, substeps: int = 16):
+    """The sampled-data loop driven by reference samples r[k] (``reference``, 1-D, finite; e.g. a step
+    through a digital prefilter): error e[k] = r[k] − y(kT) into the digital controller ``K`` (dt = ``T``
+    s), its output held by a zero-order hold for one period and applied ``delay`` samples late to the
+    continuous plant ``G`` (a strictly proper continuous TransferFunction), simulated exactly between
+    the samples (the matrix exponential over T/``substeps``). Nothing here uses the w-plane or
+    :func:`zoh`: it is an independent check of a design. Returns ``(t, y)``: (len(reference) − 1)·
+    ``substeps`` + 1 times (s) and the continuous output y(t), whose every ``substeps``-th value is y
+    at a sampling instant."""
     r = as_siso(G, "G")
     T = _checks.real(T, "T (sampling period, s)", positive=True)
     d = _delay(delay)
-    samples = _checks.integer(samples, "samples", minimum=1)
     substeps = _checks.integer(substeps, "substeps", minimum=1)
-    for H, name in ((K, "K"), (F, "F")):
-        if H is not None and (not isinstance(H, control.TransferFunction) or H.dt in (0, None)):
-            raise ValueError(f"{name} must be a discrete-time TransferFunction (dt = {T:g} s)")
+    ref = _checks.finite_array(np.ravel(reference), "reference (samples)")
+    if ref.size < 2:
+        raise ValueError("reference must hold at least two samples")
+    kz = control.ss(_discrete(K, T, "K"))
     plant = control.ss(control.tf(r.num, r.den))
     A, B, C, D = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (plant.A, plant.B, plant.C, plant.D))
     if np.any(D):
         raise ValueError("G must be strictly proper: a sampled plant with direct feedthrough has an algebraic loop")
-    h = T / substeps
     n = A.shape[0]
-    M = expm(np.block([[A, B], [np.zeros((1, n + 1))]]) * h)
-    Ad, Bd = M[:n, :n], M[:n, n:]                      # x(t + h) = Ad x(t) + Bd u, u held
-    kz = control.ss(K)
+    # x(t + i·h) = Ad_i x(t) + Bd_i u for u held, h = T/substeps, i = 1 … substeps: the powers of one
+    # matrix exponential of the augmented state (x, u)
+    E = expm(np.block([[A, B], [np.zeros((1, n + 1))]]) * (T / substeps))
+    steps = [E]
+    for _ in range(substeps - 1):
+        steps.append(steps[-1] @ E)
+    Ad = np.stack([S[:n, :n] for S in steps])
+    Bd = np.stack([S[:n, n] for S in steps])
+    CA, CB = (C @ Ad)[:, 0, :], Bd @ C[0]            # the outputs at the substeps: CA x + CB u
     Ak, Bk, Ck, Dk = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (kz.A, kz.B, kz.C, kz.D))
-    ref = np.ones(samples + 1)
-    if F is not None:
-        ref = control.forced_response(control.ss(F), T=np.arange(samples + 1) * float(T), U=ref).outputs
-    x, xk = np.zeros((n, 1)), np.zeros((Ak.shape[0], 1))
+    Bk, Ck, dk = Bk[:, 0], Ck[0], float(Dk[0, 0])
+    x, xk = np.zeros(n), np.zeros(Ak.shape[0])
     pending = [0.0] * d                                # controller outputs waiting for the delay
+    samples = ref.size - 1
     y = np.empty(samples * substeps + 1)
-    y[0] = (C @ x).item()
+    y[0] = 0.0
     for k in range(samples):
-        e = ref[k] - (C @ x).item()
-        u_new = (Ck @ xk + Dk * e).item()
+        e = ref[k] - float(C[0] @ x)
+        u_new = float(Ck @ xk) + dk * e
         xk = Ak @ xk + Bk * e
         pending.append(u_new)
         u = pending.pop(0)
-        for i in range(substeps):
-            x = Ad @ x + Bd * u
-            y[k * substeps + i + 1] = (C @ x).item()
-    return np.arange(samples * substeps + 1) * h, y
+        y[k * substeps + 1:(k + 1) * substeps + 1] = CA @ x + CB * u
+        x = Ad[-1] @ x + Bd[-1] * u
+    return np.arange(samples * substeps + 1) * (T / substeps), y
+
+
+def step_reference(T, samples: int, F=None) -> np.ndarray:
+    """A unit step's ``samples`` + 1 samples, through the digital prefilter ``F`` (dt = ``T`` s) if given."""
+    T = _checks.real(T, "T (sampling period, s)", positive=True)
+    samples = _checks.integer(samples, "samples", minimum=1)
+    ref = np.ones(samples + 1)
+    if F is None:
+        return ref
+    return np.asarray(control.forced_response(control.ss(_discrete(F, T, "F")), T=np.arange(samples + 1) * T,
+                                              U=ref).outputs, dtype=float)
+
+
+def hybrid_step(G, K, T, F=None, delay: int = 1, samples: int = 200, substeps: int = 16):
+    """The step response of the sampled-data loop (:func:`hybrid_response`): a unit step through the
+    digital prefilter ``F`` (default 1) for ``samples`` periods. Returns ``(t, y)``."""
+    return hybrid_response(G, K, T, step_reference(T, samples, F), delay=delay, substeps=substeps)

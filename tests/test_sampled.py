@@ -274,3 +274,41 @@ def test_z_plane_refuses_a_controller_its_coefficients_cannot_hold():
     with pytest.raises(ValueError, match="expanded coefficients"):
         systems.z_plane(K, 5e-4)
     assert systems.z_plane(K, 0.5).dt == 0.5
+
+
+def test_hybrid_sinusoid_has_the_closed_loop_gain_that_validate_reports():
+    """Driven by a sampled sinusoid at the frequency where sampled.validate finds the worst |T| of a
+    vertex plant, the hybrid simulation's samples settle to that amplitude: the w-plane |T| at ν is the
+    gain a computer running K(z) on the continuous plant measures at ω."""
+    T = 1e-3
+    wp = sampled.w_problem(qftedu.Problem(horowitz.plant, [0.5, 5.0, 15.0], margin=1.2, n=6), T)
+    Kz = sampled.controller(horowitz.controller, T)
+    G = horowitz.plant.tf(k=10.0, a=10.0)
+    for m in (24, 158, 477):                                # whole periods in the 3000 samples kept
+        w = 2 * np.pi * m / (3000 * T)                      # 50, 331 and 999 rad/s
+        Lz = Kz * wp.plant.discrete(k=10.0, a=10.0)
+        z = np.exp(1j * w * T)
+        Lv = np.polyval(Lz.num[0][0], z) / np.polyval(Lz.den[0][0], z)
+        gain = abs(Lv / (1 + Lv))
+        nu = sampled.w_frequency(w, T)
+        Lw = systems.frequency_response(horowitz.controller * wp.plant.tf(k=10.0, a=10.0), np.atleast_1d(nu))[0]
+        assert abs(Lw / (1 + Lw)) == pytest.approx(gain, rel=1e-9)
+        k = np.arange(6000)
+        t, y = sampled.hybrid_response(G, Kz, T, np.sin(w * T * k), delay=1, substeps=1)
+        tail = y[3000:]                                     # the transient is gone (its poles at |z| < 0.999)
+        amp = np.abs(np.sum(tail * np.exp(-1j * w * T * k[3000:]))) * 2 / tail.size
+        assert amp == pytest.approx(gain, rel=2e-3)
+
+
+def test_hybrid_errors():
+    T = 0.01
+    Kz = sampled.controller(horowitz.controller, T)
+    G = horowitz.plant.tf()
+    with pytest.raises(ValueError, match="sampled every"):
+        sampled.hybrid_step(G, sampled.controller(horowitz.controller, 0.02), T)
+    with pytest.raises(ValueError, match="finite"):
+        sampled.hybrid_response(G, Kz, T, [0.0, np.nan, 1.0])
+    with pytest.raises(ValueError, match="strictly proper"):
+        sampled.hybrid_step(control.tf([1.0, 1.0], [1.0, 2.0]), Kz, T)
+    with pytest.raises(ValueError, match="discrete-time"):
+        sampled.hybrid_step(G, Kz, T, F=horowitz.prefilter)

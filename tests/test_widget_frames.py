@@ -20,7 +20,7 @@ from PIL import Image
 
 from qftedu.widgets import _base
 from qftedu.widgets import (BoundExplorer, LoopShaper, LPShaper, NicholsExplorer, PIDExplorer, PrefilterDesigner,
-                             StabilityExplorer, TemplateExplorer)
+                             SamplingExplorer, StabilityExplorer, TemplateExplorer)
 
 
 def decode(data: bytes) -> np.ndarray:
@@ -149,6 +149,7 @@ def test_an_axis_that_follows_the_data_moves_without_a_full_draw():
     (PIDExplorer, lambda w, k: setattr([w.kp, w.kp, w.kd, w.ki][k], "value", [1.5, 0.7, 1.3, 0.8][k] * [w.kp, w.kp, w.kd, w.ki][k].value), 1),
     (PrefilterDesigner, lambda w, k: setattr(w.wn, "value", [2.0, 5.0, 3.0, 8.0][k]), 1),
     (LPShaper, lambda w, k: setattr(w.centre, "value", w.centre.value + [5.0, -10.0, 5.0, 2.0][k]), 1),
+    (SamplingExplorer, lambda w, k: setattr(w.period, "value", [0.25, 2.0, 10.0, 0.5][k]), 1),
 ])
 def test_blitted_frames_show_what_a_full_draw_shows(make, drive, full_draws):
     """After each change the browser's picture (the frames composed) is the figure drawn whole:

@@ -5,7 +5,8 @@ from .lp_shaper import LPShaper
 from .nichols_explorer import NicholsExplorer
 from .pid_explorer import PIDExplorer
 from .prefilter_designer import PrefilterDesigner
+from .sampling_explorer import SamplingExplorer
 from .stability_explorer import PRESETS, StabilityExplorer
 from .template_explorer import TemplateExplorer
 
-__all__ = ["NicholsExplorer", "StabilityExplorer", "PRESETS", "TemplateExplorer", "BoundExplorer", "LoopShaper", "PrefilterDesigner", "LPShaper", "PIDExplorer"]
+__all__ = ["NicholsExplorer", "StabilityExplorer", "PRESETS", "TemplateExplorer", "BoundExplorer", "LoopShaper", "PrefilterDesigner", "LPShaper", "PIDExplorer", "SamplingExplorer"]
