@@ -503,8 +503,13 @@ def design(problem: Problem, integrators=None, relative_degree: int = 1, structu
             return attempt(name, lambda: _fixed_candidate(B, P0, u, st, t, r, wr, zeta, **options))
 
         if rnd == 1:
-            try:   # the family's highest crossover, with the PID optimum without roll-off: where the roll-off goes
-                wcs = [_crossover(fixed_structure(B, P0, "pid", u_contour=u).K, problem.plant, wd.min(), wd.max())]
+            try:   # the family's highest crossover, with the PID optimum without roll-off (for a biproper plant,
+                # such as a sampled one in the w-plane, with the one pole far above that keeps K·P proper):
+                # where the roll-off goes
+                P0r = as_siso(P0, "nominal plant")
+                lift = max(0, 1 - (P0r.den.size - P0r.num.size))
+                G = controller(_roll_off(lift, 100 * wd.max())) if lift else 1
+                wcs = [_crossover(fixed_structure(B, P0 * G, "pid", u_contour=u).K * G, problem.plant, wd.min(), wd.max())]
             except ValueError:   # none meets the bounds: try crossovers across the design frequencies
                 wcs = list(np.geomspace(wd.min(), wd.max() / 10, 3)) if wd.max() > 10 * wd.min() else [wd.min()]
             progress.step("crossover")

@@ -22,11 +22,11 @@ from scipy.linalg import expm
 
 from . import _checks
 from .problem import Problem
-from .systems import _bilinear, _trim, as_siso, poly_roots, w_plane, z_plane
+from .systems import _bilinear, _trim, as_siso, poly_roots, snap_to_axis, w_plane, z_plane
 from .uncertainty import UncertainPlant, _check_frequencies
 
 __all__ = ["nyquist_frequency", "w_frequency", "real_frequency", "zoh", "SampledPlant", "w_problem",
-           "controller", "validate", "hybrid_response", "step_reference", "hybrid_step"]
+           "controller", "sections", "validate", "hybrid_response", "step_reference", "hybrid_step"]
 
 
 def nyquist_frequency(T) -> float:
@@ -221,9 +221,12 @@ def _discrete_spec(W, T, name: str, tracking: bool = False):
 
 
 _SPECS = ("margin", "tracking", "sensitivity", "input_disturbance", "control_effort")
+#: Margin frequencies a decade (of real frequency) that :func:`w_problem` adds from 1.5 times the highest
+#: design frequency up to 0.99 π/T.
+MARGIN_PER_DECADE = 6
 
 
-def w_problem(problem: Problem, T, delay: int = 1, **specs) -> Problem:
+def w_problem(problem: Problem, T, delay: int = 1, margin_to_nyquist: bool = True, **specs) -> Problem:
     """The sampled version of a continuous ``problem``, posed in the w-plane: its plant behind a ZOH
     sampled every ``T`` s with ``delay`` whole samples of computational delay (:class:`SampledPlant`),
     its design, margin and limit frequencies (real ω, rad/s, each below π/T) moved to ν =
@@ -237,6 +240,12 @@ def w_problem(problem: Problem, T, delay: int = 1, **specs) -> Problem:
     * tracking models B_U, B_L: a discrete pair as it is; a continuous pair by their ZOH equivalents,
       so the sampled closed loop's step response is held, at the sampling instants, between the two
       models' own step responses.
+    * the margin, besides (unless ``margin_to_nyquist`` is False): imposed at :data:`MARGIN_PER_DECADE`
+      margin frequencies a decade from 1.5 times the highest design frequency up to 0.99 π/T. Near the Nyquist frequency the family's
+      template is no vertical segment: its gain spread grows as the ZOH equivalents' sampling zeros
+      near z = −1 move with the parameters (60 dB at π/T for the running example, whose spread is 40 dB
+      at 100 rad/s), so the U-contour, built from the spread at π/T, would ask far more than the margin
+      does there.
 
     Returns an ordinary :class:`~qftedu.Problem` whose plant is a :class:`SampledPlant`; design on it
     with any of the package's tools, then turn the w-plane controller into K(z) with :func:`controller`.
@@ -259,6 +268,13 @@ def w_problem(problem: Problem, T, delay: int = 1, **specs) -> Problem:
             raise ValueError(f"tracking must be a pair (upper B_U, lower B_L), got {type(tracking).__name__}")
         tracking = tuple(_discrete_spec(B, T, name, tracking=True) for B, name in zip(tracking, ("B_U", "B_L")))
     mf = problem.margin_frequencies
+    if given["margin"] is not None and margin_to_nyquist:
+        # the margin holds up to the Nyquist frequency, and there the family's template is no vertical
+        # segment (the U-contour's premise): it is imposed, with the family's own templates, up to 0.99 π/T
+        top, wn = float(problem.frequencies.max()), np.pi / T
+        if 1.5 * top < 0.99 * wn:
+            extra = np.geomspace(1.5 * top, 0.99 * wn, int(np.ceil(MARGIN_PER_DECADE * np.log10(0.99 * wn / (1.5 * top)))) + 1)
+            mf = np.union1d(mf, extra)
     return Problem(
         plant, w_frequency(problem.frequencies, T), tracking=tracking,
         tracking_max_frequency=limit(problem.tracking_max_frequency),
@@ -276,13 +292,92 @@ def _sampled(problem) -> SampledPlant:
 
 def controller(K_w, T) -> control.TransferFunction:
     """The digital controller K(z) (dt = ``T`` s) of a w-plane design K̂(w): K(e^{jωT}) = K̂(jν),
-    exactly (:func:`~qftedu.systems.z_plane`)."""
+    exactly (:func:`~qftedu.systems.z_plane`). A controller of high order whose poles and zeros lie far
+    below the Nyquist frequency cannot be held in expanded coefficients of z (they crowd near z = 1):
+    then this raises, and :func:`sections` gives it as a cascade of first- and second-order sections."""
     return z_plane(K_w, T)
+
+
+def sections(K_w, T) -> list:
+    """The digital controller of a w-plane design K̂(w) as a cascade of first- and second-order
+    discrete sections (dt = ``T`` s) whose product is K(z) = K̂(w) at w = (2/T)(z − 1)/(z + 1): each
+    real pole or complex pair of K̂ with a real zero or complex pair (the rest alone), mapped by
+    :func:`~qftedu.systems.z_plane`, the gain in the first. The form a digital controller is run in:
+    each section's coefficients hold its poles and zeros however close to z = 1 they lie. Every
+    function of this module that takes a digital K or F takes such a list."""
+    r = as_siso(K_w, "K_w")
+    T = _checks.real(T, "T (sampling period, s)", positive=True)
+    if r.is_zero:
+        raise ValueError("K_w is identically zero")
+
+    def groups(roots):
+        """Real roots one by one and complex pairs, as monic real polynomials (highest power first)."""
+        roots = snap_to_axis(roots)
+        out, used = [], np.zeros(roots.size, dtype=bool)
+        for i in np.argsort(np.abs(roots)):
+            if used[i]:
+                continue
+            used[i] = True
+            if abs(roots[i].imag) <= 1e-12 * abs(roots[i]):
+                out.append(np.array([1.0, -roots[i].real]))
+            else:
+                j = [k for k in np.flatnonzero(~used) if abs(roots[k] - np.conj(roots[i])) <= 1e-9 * abs(roots[i])]
+                if not j:
+                    raise ValueError(f"K_w has a complex root {roots[i]:.6g} without its conjugate")
+                used[j[0]] = True
+                out.append(np.array([1.0, -2 * roots[i].real, abs(roots[i]) ** 2]))
+        return out
+
+    num, den = groups(poly_roots(r.num)), groups(poly_roots(r.den))
+    zc, zr = [g for g in num if g.size == 3], [g for g in num if g.size == 2]
+    pc, pr = [g for g in den if g.size == 3], [g for g in den if g.size == 2]
+    parts = []
+    for d in pc:         # a pair of poles with a pair of zeros, or up to two real ones
+        n = zc.pop(0) if zc else (np.polymul(zr.pop(0), zr.pop(0)) if len(zr) >= 2 else (zr.pop(0) if zr else np.ones(1)))
+        parts.append((n, d))
+    while zc and len(pr) >= 2:   # a pair of zeros with two real poles
+        parts.append((zc.pop(0), np.polymul(pr.pop(0), pr.pop(0))))
+    for d in pr:         # a real pole with a real zero, or alone
+        parts.append((zr.pop(0) if zr else np.ones(1), d))
+    if zc or zr:         # more zeros than poles: K̂ improper
+        raise ValueError("K_w is improper: its digital image would have poles at z = −1")
+    if not parts:
+        return [control.tf([float(r.num[-1] / r.den[-1])], [1.0], T)]
+    gain = r.num[0]                            # (as_siso: the denominator monic, the numerator stripped)
+    out = []
+    for k, (n_w, d_w) in enumerate(parts):
+        out.append(z_plane(control.tf(n_w * (gain if k == 0 else 1.0), d_w), T))
+    return out
+
+
+def _product_w(G, T: float, name: str):
+    """The w-plane image of a digital K or F: a discrete TransferFunction (dt = T) or a list of them (a
+    cascade, :func:`sections`), as one continuous TransferFunction."""
+    parts = list(G) if isinstance(G, (list, tuple)) else [G]
+    if not parts:
+        raise ValueError(f"{name} is an empty list of sections")
+    out = None
+    for H in parts:
+        Hw = w_plane(_discrete(H, T, name))
+        out = Hw if out is None else out * Hw
+    return out
+
+
+def _as_ss(G, T: float, name: str):
+    """A digital K or F (a discrete TransferFunction or a list of sections) as one discrete StateSpace."""
+    parts = list(G) if isinstance(G, (list, tuple)) else [G]
+    if not parts:
+        raise ValueError(f"{name} is an empty list of sections")
+    out = None
+    for H in parts:
+        S = control.ss(_discrete(H, T, name))
+        out = S if out is None else control.series(out, S)
+    return out
 
 
 def validate(problem: Problem, K, F=None, n_random: int = 300, seed: int = 0, points: int = 600):
     """Check a digital controller ``K`` (and prefilter ``F``), discrete TransferFunctions with the
-    problem's sampling period, on a sampled ``problem`` (:func:`w_problem`) at ``points`` real
+    problem's sampling period or cascades of them (:func:`sections`), on a sampled ``problem`` (:func:`w_problem`) at ``points`` real
     frequencies from a tenth of the lowest design frequency up to 0.999·π/T, log-spaced, and on the
     plants of :func:`~qftedu.analysis.samples`: :func:`qftedu.analysis.validate` on the w-plane
     images, which equal the discrete loop's values at e^{jωT} exactly, with stability decided by the
@@ -291,18 +386,12 @@ def validate(problem: Problem, K, F=None, n_random: int = 300, seed: int = 0, po
 
     plant = _sampled(problem)
     T = plant.T
-    for G, name in ((K, "K"), (F, "F")):
-        if G is None:
-            continue
-        if not isinstance(G, control.TransferFunction) or G.dt in (0, None):
-            raise ValueError(f"{name} must be a discrete-time TransferFunction (dt = {T:g} s); "
-                             f"qftedu.sampled.controller turns a w-plane design into one")
-        if G.dt is not True and not np.isclose(float(G.dt), T, rtol=1e-12):
-            raise ValueError(f"{name} is sampled every {G.dt:g} s, the plant every {T:g} s")
+    K_w = _product_w(K, T, "K")
+    F_w = None if F is None else _product_w(F, T, "F")
     points = _checks.integer(points, "points", minimum=2)
     wn = np.pi / T
     omega = np.geomspace(min(real_frequency(problem.frequencies.min(), T) / 10, 0.1 * wn), 0.999 * wn, points)
-    rep = analysis.validate(problem, w_plane(K), None if F is None else w_plane(F), w=w_frequency(omega, T),
+    rep = analysis.validate(problem, K_w, F_w, w=w_frequency(omega, T),
                             n_random=n_random, seed=seed)
     rep.frequencies = omega
     rep.rows = [(spec, ex, float(real_frequency(nu, T)), p) for spec, ex, nu, p in rep.rows]
@@ -321,7 +410,8 @@ def _discrete(H, T: float, name: str):
 def hybrid_response(G, K, T, reference, delay: int = 1, substeps: int = 16):
     """The sampled-data loop driven by reference samples r[k] (``reference``, 1-D, finite; e.g. a step
     through a digital prefilter): error e[k] = r[k] − y(kT) into the digital controller ``K`` (dt = ``T``
-    s), its output held by a zero-order hold for one period and applied ``delay`` samples late to the
+    s; a discrete TransferFunction or a cascade of them, :func:`sections`), its output held by a
+    zero-order hold for one period and applied ``delay`` samples late to the
     continuous plant ``G`` (a strictly proper continuous TransferFunction), simulated exactly between
     the samples (the matrix exponential over T/``substeps``). Nothing here uses the w-plane or
     :func:`zoh`: it is an independent check of a design. Returns ``(t, y)``: (len(reference) − 1)·
@@ -334,7 +424,7 @@ def hybrid_response(G, K, T, reference, delay: int = 1, substeps: int = 16):
     ref = _checks.finite_array(np.ravel(reference), "reference (samples)")
     if ref.size < 2:
         raise ValueError("reference must hold at least two samples")
-    kz = control.ss(_discrete(K, T, "K"))
+    kz = _as_ss(K, T, "K")
     plant = control.ss(control.tf(r.num, r.den))
     A, B, C, D = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (plant.A, plant.B, plant.C, plant.D))
     if np.any(D):
@@ -374,7 +464,7 @@ def step_reference(T, samples: int, F=None) -> np.ndarray:
     ref = np.ones(samples + 1)
     if F is None:
         return ref
-    return np.asarray(control.forced_response(control.ss(_discrete(F, T, "F")), T=np.arange(samples + 1) * T,
+    return np.asarray(control.forced_response(_as_ss(F, T, "F"), T=np.arange(samples + 1) * T,
                                               U=ref).outputs, dtype=float)
 
 

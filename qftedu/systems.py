@@ -222,19 +222,20 @@ def z_plane(L, T) -> control.TransferFunction:
     num = np.pad(r.num, (n + 1 - r.num.size, 0)) * scale
     N, D = _bilinear(num, n, 1.0), _bilinear(r.den * scale, n, 1.0)
     Lz = control.tf(N / D[0], D / D[0], T)
-    # the expanded coefficients in z must still carry L: poles and zeros clustered near z = 1 (far below
+    # the expanded coefficients in z must still carry L: poles and zeros crowded near z = 1 (far below
     # the Nyquist frequency) are lost in them at high order
     nu = default_frequencies(r, 200)
     nu = nu[nu < 1e6 / T]
     z = (1 + 0.5j * nu * T) / (1 - 0.5j * nu * T)
     want = r(1j * nu)
-    got = np.polyval(N, z) / np.polyval(D, z)
+    got = np.polyval(Lz.num[0][0], z) / np.polyval(Lz.den[0][0], z)
     err = np.abs(got - want) / np.maximum(np.abs(want), 1e-300)
-    if np.any(err > 1e-6):
+    if np.any(err > 1e-5):       # (10⁻⁵, 10⁻⁴ dB: a tenth of the 10⁻³ dB that validation tolerates)
         i = int(np.argmax(err))
         raise ValueError(f"{r.name} (order {n}) cannot be held in expanded coefficients of z at T = {T:g} s: at "
                          f"ν = {nu[i]:.4g} rad/s they give it with a relative error of {err[i]:.2g} (its poles and zeros "
-                         "crowd near z = 1, far below the Nyquist frequency); lower its order or sample more slowly")
+                         "crowd together in z: near z = 1, far below the Nyquist frequency, or near z = −1); use "
+                         "qftedu.sampled.sections, lower its order or sample more slowly")
     return Lz
 
 

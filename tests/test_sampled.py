@@ -312,3 +312,99 @@ def test_hybrid_errors():
         sampled.hybrid_step(control.tf([1.0, 1.0], [1.0, 2.0]), Kz, T)
     with pytest.raises(ValueError, match="discrete-time"):
         sampled.hybrid_step(G, Kz, T, F=horowitz.prefilter)
+
+
+def _cascade(parts, z):
+    out = np.ones_like(z)
+    for H in parts:
+        out = out * np.polyval(H.num[0][0], z) / np.polyval(H.den[0][0], z)
+    return out
+
+
+@pytest.mark.parametrize("T", [2.5e-4, 1.0, 1e-6])
+def test_sections_hold_a_controller_expanded_coefficients_cannot(T):
+    """Twelve random poles and eleven zeros (real and complex) far below the Nyquist frequency: their
+    digital cascade of sections equals K̂(jν) at e^{jωT} to 1e-9 where z_plane must refuse (T = 0.25 ms,
+    and the same controller at other time scales), and validate and hybrid_response take the cascade."""
+    rng = np.random.default_rng(5)
+    c = T / 2.5e-4                                      # the controller's frequencies scale with 1/T
+
+    def roots(n):
+        out = list(-rng.uniform(0.3, 30, n - 4) / c)
+        for _ in range(2):
+            r = rng.uniform(1, 20) / c * np.exp(1j * rng.uniform(0.55, 0.95) * np.pi)
+            out += [r, np.conj(r)]
+        return np.real(np.poly(out))
+    K = control.tf(3.0 * roots(11) / c, roots(12))
+    parts = sampled.sections(K, T)
+    assert all(H.dt == T and H.den[0][0].size <= 3 for H in parts)
+    w = np.geomspace(1e-3, 0.99 * np.pi, 300) / T
+    z = np.exp(1j * w * T)
+    want = systems.frequency_response(K, sampled.w_frequency(w, T))
+    assert np.allclose(_cascade(parts, z), want, rtol=1e-9, atol=0)
+    if T == 2.5e-4:
+        with pytest.raises(ValueError, match="expanded coefficients"):
+            sampled.controller(K, T)
+    with pytest.raises(ValueError, match="improper"):
+        sampled.sections(control.tf([1.0, 1.0, 1.0], [1.0, 2.0]), T)
+
+
+def test_validate_and_hybrid_take_a_cascade():
+    T = 1e-3
+    wp = sampled.w_problem(qftedu.Problem(horowitz.plant, [0.5, 5.0, 15.0], margin=1.2, n=6), T)
+    parts = sampled.sections(horowitz.controller, T)
+    Kz = sampled.controller(horowitz.controller, T)
+    a = sampled.validate(wp, parts, n_random=10, points=200)
+    b = sampled.validate(wp, Kz, n_random=10, points=200)
+    assert a.excess("margin |T|") == pytest.approx(b.excess("margin |T|"), abs=1e-9)
+    G = horowitz.plant.tf(k=3.0, a=2.0)
+    ya = sampled.hybrid_step(G, parts, T, F=sampled.sections(horowitz.prefilter, T), samples=300, substeps=4)[1]
+    yb = sampled.hybrid_step(G, Kz, T, F=sampled.controller(horowitz.prefilter, T), samples=300, substeps=4)[1]
+    assert np.allclose(ya, yb, atol=1e-9)
+    with pytest.raises(ValueError, match="empty"):
+        sampled.validate(wp, [])
+
+
+def test_w_problem_imposes_the_margin_up_to_the_nyquist_frequency():
+    """The sampled problem's margin frequencies reach 0.99 π/T in real frequency (6 a decade from 1.5 times
+    the highest design frequency), and the family's high-frequency gain spread there is wider than at the
+    highest design frequency: why a U-contour built at π/T would over-ask."""
+    T = 1e-3
+    wp = sampled.w_problem(horowitz.problem, T)
+    omega = sampled.real_frequency(wp.margin_frequencies, T)
+    assert omega.max() == pytest.approx(0.99 * np.pi / T, rel=1e-9)
+    assert omega.min() == pytest.approx(1.5 * horowitz.frequencies.max(), rel=1e-9)
+    assert np.all(np.diff(np.log10(omega)) <= 1 / sampled.MARGIN_PER_DECADE + 1e-12)
+    assert sampled.w_problem(horowitz.problem, T, margin_to_nyquist=False).margin_frequencies.size == 0
+    v = horowitz.plant.vertices()
+    spread = lambda nu: np.ptp(20 * np.log10(np.abs(wp.plant.response([nu], v)[0])))   # noqa: E731
+    assert spread(wp.u_contour.w[0]) > spread(wp.frequencies.max()) + 10
+
+
+def test_a_sampled_design_passes_validation_and_the_hybrid_simulation():
+    """A PDD2 with its roll-off designed on the sampled running example at T = 0.25 ms (fixed_structure on
+    the w-plane bounds): sampled.validate finds every margin met and every loop stable, and the hybrid
+    simulation agrees: sinusoids through the continuous vertex plants come out amplified by at most M at
+    six frequencies, and every step response settles."""
+    from qftedu.shaping import fixed_structure
+    T = 0.25e-3
+    wp = sampled.w_problem(qftedu.Problem(horowitz.plant, horowitz.frequencies, margin=1.2, n=8,
+                                          tracking=(horowitz.tracking_upper, horowitz.tracking_lower),
+                                          tracking_max_frequency=10.0), T)
+    s = control.tf("s")
+    G = 1 / (s ** 2 / 1660 ** 2 + s / 1660 + 1) / (1 + s / 1660)
+    K = fixed_structure(wp.bounds, wp.nominal * G, "pdd2", u_contour=wp.u_contour).K * G
+    Kz = sampled.controller(K, T)
+    rep = sampled.validate(wp, Kz, n_random=60)
+    assert rep.excess("margin |T|") <= rep.tol_db and rep.excess("tracking spread") <= rep.tol_db and not rep.unstable
+    N = 8000
+    for k_, a_ in [(1, 1), (1, 10), (10, 1), (10, 10)]:
+        Gp = horowitz.plant.tf(k=k_, a=a_)
+        for m in (3, 20, 100, 400, 1500, 5000):                   # 2.4 … 3930 rad/s, whole periods in N samples
+            w = 2 * np.pi * m / (N * T)
+            k = np.arange(2 * N)
+            y = sampled.hybrid_response(Gp, Kz, T, np.sin(w * T * k), delay=1, substeps=1)[1]
+            amp = 2 * np.abs(np.sum(y[N:] * np.exp(-1j * w * T * k[N:]))) / N
+            assert amp <= 1.2 * (1 + 2e-3), (k_, a_, w, amp)
+        y = sampled.hybrid_step(Gp, Kz, T, samples=20000, substeps=2)[1]
+        assert abs(y[-1] - 1) < 1e-3 and np.all(np.isfinite(y))

@@ -42,6 +42,7 @@ class SamplingExplorer(Widget):
                                              readout_format=".3g", continuous_update=False, layout=_layout.slider())
         self.delay = widgets.Dropdown(options=[("no delay", 0), ("1 sample", 1), ("2 samples", 2)], value=delay,
                                       description="delay", layout=_layout.fit())
+        self._cache = {}
         plant = self.problem.plant
         self._vertices = plant.vertices()
         self._continuous = [plant.tf(**{k: float(v[j]) for k, v in self._vertices.items()})
@@ -71,37 +72,52 @@ class SamplingExplorer(Widget):
                       *[ln for lp in self.loop_lines for ln in lp.lines], self.marks, *self.step_lines)
         self._finish([self.period, self.delay])
 
-    def update(self):
-        T, d = self.period.value * 1e-3, int(self.delay.value)
-        self.T = T
-        wp = sampled.w_problem(self.problem, T, delay=d)
-        self.problem_w = wp
+    def _computed(self, T: float, d: int) -> dict:
+        """Everything an update shows at (T, d), computed once: a revisited period is drawn at once."""
+        key = (T, d)
+        if key in self._cache:
+            return self._cache[key]
+        # the bounds shown: at the design frequencies (validation checks the margin up to π/T itself)
+        wp = sampled.w_problem(self.problem, T, delay=d, margin_to_nyquist=False)
         B = wp.bounds
-        for i, (above, below) in enumerate(self.bound_lines):
-            a, b = B.edges(i, MAG_RANGE)
-            above.set_data(*a)
-            below.set_data(*b)
+        edges = [B.edges(int(i), MAG_RANGE) for i in np.searchsorted(B.w, wp.frequencies)]
         Kz = sampled.controller(self.K, T)
         Fz = None if self.F is None else sampled.controller(self.F, T)
         K_w = self.K               # the w-plane controller: K(e^{jωT}) = K(jν)
         omega = np.geomspace(self.problem.frequencies.min() / 10, 0.999 * np.pi / T, 500)
         nu = sampled.w_frequency(omega, T)
-        crossover = 0.0
-        for j, line in enumerate(self.loop_lines):
+        loops, crossover = [], 0.0
+        for j in range(len(self._continuous)):
             p = {k: float(v[j]) for k, v in self._vertices.items()}
-            L = K_w * wp.plant.tf(**p)
-            ph, mag = nichols.nichols_coordinates(L, nu)
-            line.set_data(ph, mag)
+            ph, mag = nichols.nichols_coordinates(K_w * wp.plant.tf(**p), nu)
+            loops.append((ph, mag))
             above = np.flatnonzero(mag >= 0)
             if above.size and above[-1] + 1 < omega.size:
                 crossover = max(crossover, float(omega[above[-1]]))
         ph0, mag0 = nichols.nichols_coordinates(K_w * wp.nominal, wp.frequencies)   # the nominal at the design frequencies
-        self.marks.set_offsets(np.c_[ph0, mag0])
         ref = sampled.step_reference(T, int(np.ceil(STEP_SECONDS / T)), Fz)
-        for line, G in zip(self.step_lines, self._continuous):
-            t, y = sampled.hybrid_response(G, Kz, T, ref, delay=d, substeps=SUBSTEPS)
+        steps = [sampled.hybrid_response(G, Kz, T, ref, delay=d, substeps=SUBSTEPS) for G in self._continuous]
+        report = sampled.validate(wp, Kz, Fz, n_random=20, points=300)
+        if len(self._cache) > 64:
+            self._cache.clear()
+        self._cache[key] = dict(problem_w=wp, edges=edges, loops=loops, marks=np.c_[ph0, mag0],
+                                steps=steps, report=report, crossover=crossover)
+        return self._cache[key]
+
+    def update(self):
+        T, d = self.period.value * 1e-3, int(self.delay.value)
+        self.T = T
+        c = self._computed(T, d)
+        self.problem_w, self.report = c["problem_w"], c["report"]
+        for (a, b), (above, below) in zip(c["edges"], self.bound_lines):
+            above.set_data(*a)
+            below.set_data(*b)
+        for (ph, mag), line in zip(c["loops"], self.loop_lines):
+            line.set_data(ph, mag)
+        self.marks.set_offsets(c["marks"])
+        for (t, y), line in zip(c["steps"], self.step_lines):
             line.set_data(t, np.clip(y, -10, 10))
-        self.report = sampled.validate(wp, Kz, Fz, n_random=20, points=300)
+        crossover = c["crossover"]
         self.margin_excess_db = self.report.excess("margin |T|") if self.problem.margin is not None else None
         self.unstable = len(self.report.unstable)
         self.lag_deg = float(np.degrees(crossover * T * (d + 0.5)))
