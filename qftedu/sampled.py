@@ -14,6 +14,7 @@ with the ZOH between samples, which no part of the w-plane machinery computes (a
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import control
@@ -172,8 +173,13 @@ class SampledPlant(UncertainPlant):
         if key not in self._cache:
             if len(self._cache) > 20000:
                 self._cache.clear()
-            self._cache[key] = _zoh(self.continuous.tf(**params), self.T, self.delay)
+            self._cache[key] = _zoh(_continuous_tf(self.continuous, key, params), self.T, self.delay)
         return self._cache[key]
+
+    def _check_rhp_poles(self):
+        """Nothing to check: the ZOH maps each pole p to e^{pT}, outside the unit circle exactly when
+        Re p > 0 (and an integrator exactly onto z = 1), so the family has the continuous family's
+        right-half-plane poles, which that family's own check has found the same across the box."""
 
     def discrete(self, **params) -> control.TransferFunction:
         """The ZOH equivalent P(z) (dt = T) of the plant with ``params`` (the rest nominal), with the delay."""
@@ -198,6 +204,20 @@ class SampledPlant(UncertainPlant):
         for j in range(n):
             out[:, j] = self._equivalent({k: float(v[j]) for k, v in cols.items()}).at(u)
         return out
+
+
+#: Each continuous family's plants as TransferFunctions, by their full parameters: a family sampled
+#: at several periods (a slider over T) evaluates its model on s = control.tf('s') once a plant.
+_CONTINUOUS = weakref.WeakKeyDictionary()
+
+
+def _continuous_tf(plant: UncertainPlant, key: tuple, params: dict) -> control.TransferFunction:
+    cache = _CONTINUOUS.setdefault(plant, {})
+    if key not in cache:
+        if len(cache) > 20000:
+            cache.clear()
+        cache[key] = plant.tf(**params)
+    return cache[key]
 
 
 def _discrete_spec(W, T, name: str, tracking: bool = False):
