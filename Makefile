@@ -5,12 +5,12 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.qftedu-installed
 ROOT_FLAG := $(if $(filter 0,$(shell id -u)),--allow-root,)
 
-.PHONY: lab demo test fuzz bench html install clean
+.PHONY: lab demo test fuzz bench html lite lite-serve install clean
 
 $(STAMP): pyproject.toml
 	@$(BIN)/python -m pip --version >/dev/null 2>&1 || $(PYTHON) -m venv --clear $(VENV)   # none yet, or a stub without pip
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[lab,test]'
 	@mkdir -p $(VENV)/share/jupyter/lab/settings
 	@printf '%s\n' '{"@jupyterlab/apputils-extension:notification": {"fetchNews": "false", "checkForUpdates": false}}' \
 	    > $(VENV)/share/jupyter/lab/settings/overrides.json
@@ -53,5 +53,14 @@ bench: install
 html: install
 	@MPLBACKEND=Agg $(BIN)/python tools/build_site.py --out site
 
+## make lite: the course as a JupyterLite site in lite/ (tools/build_lite.py): JupyterLab and Python (Pyodide)
+## in the reader's browser, nothing installed; make lite-serve builds it and serves it on 127.0.0.1:$(LITE_PORT)
+LITE_PORT ?= 8000
+lite: install
+	@$(BIN)/python tools/build_lite.py --out lite
+
+lite-serve: install
+	@$(BIN)/python tools/build_lite.py --out lite --serve $(LITE_PORT)
+
 clean:
-	rm -rf $(VENV) .pytest_cache site
+	rm -rf $(VENV) .pytest_cache site lite
