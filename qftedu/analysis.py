@@ -25,7 +25,6 @@ import numpy as np
 from . import _checks, stability
 from .specs import weight_on
 from .systems import as_siso, closed_loop_poles, frequency_response
-from .uncertainty import DelayPlant
 
 __all__ = ["Report", "validate", "dense_grid", "samples", "step_responses"]
 
@@ -155,15 +154,13 @@ def validate(problem, K, F=None, w=None, n_random: int = 300, seed: int = 0, che
         ex = 20 * np.log10(np.abs(num / (1 + L)) / _on_grid(W, w, "W")[:, None])
         worst(label, np.where((w <= problem.limit(spec))[:, None], ex, -np.inf))
     if check_stability:
-        delayed = rep.delayed = isinstance(plant, DelayPlant)
+        rep.delayed = plant.delayed
         for j in range(n):
             p = {k: float(v[j]) for k, v in params.items()}
-            if delayed:         # exact, by the Nyquist criterion with the delay (no roots to compare)
-                by_rule = by_poles = stability.closed_loop_rhp_poles(*plant.loop(K, **p))
-            else:
-                Lp = K * plant.tf(**p)
-                by_rule = stability.closed_loop_rhp_poles(Lp)
-                by_poles = int(np.sum(closed_loop_poles(Lp).real > 0))
+            Lp, tau = plant.loop(K, **p)
+            by_rule = stability.closed_loop_rhp_poles(Lp, delay=tau)
+            # a delayed loop is decided exactly, by the Nyquist criterion with its delay: no roots to compare
+            by_poles = by_rule if plant.delayed else int(np.sum(closed_loop_poles(Lp).real > 0))
             if by_rule != by_poles:
                 rep.disagreements.append(p)
             if by_poles:

@@ -21,9 +21,10 @@ from dataclasses import dataclass
 import control
 import numpy as np
 from scipy import linalg
+from scipy.optimize import minimize_scalar
 
 from . import _checks, stability
-from .systems import as_siso
+from .systems import as_siso, default_frequencies
 
 __all__ = ["LoopShapingDesign", "loop_shaping", "stability_margin", "chordal_distance"]
 
@@ -99,9 +100,13 @@ def loop_shaping(G, W=1.0, factor: float = 1.1) -> LoopShapingDesign:
 
 def stability_margin(G, K, w=None) -> float:
     """b(G, K) = 1/‖[I; K](I + GK)⁻¹[I, G]‖∞ for the negative-feedback loop K·G (0 if it is unstable): the
-    largest ν-gap (coprime-factor) perturbation of G that the loop tolerates. The norm is the peak over a
-    dense grid ``w`` (rad/s; default 4000 points over the loop's own frequency range, six decades either side
-    of its poles and zeros), of the largest singular value, ((1 + |G|²)(1 + |K|²))^½ / |1 + GK| for SISO."""
+    largest ν-gap (coprime-factor) perturbation of G that the loop tolerates. The norm is the peak, over
+    the frequencies ``w`` (rad/s), of the largest singular value, ((1 + |G|²)(1 + |K|²))^½ / |1 + GK| for
+    SISO, refined between the grid points either side of the largest (a bounded search in log ω). The
+    default ``w``: 4000 points over the loop's own frequency range, six decades either side of its poles
+    and zeros, and the points :func:`~qftedu.systems.default_frequencies` puts at each closed-loop pole's
+    modulus, where a lightly damped closed loop peaks (in a band about 2ζ wide, which the coarse grid
+    alone would miss)."""
     as_siso(K, "K")
     as_siso(G, "G")
     L = K * G
@@ -111,11 +116,22 @@ def stability_margin(G, K, w=None) -> float:
         poles = np.abs(np.concatenate([np.atleast_1d(control.tf(L).poles()), np.atleast_1d(control.tf(L).zeros())]))
         poles = poles[poles > 0]
         lo, hi = (poles.min(), poles.max()) if poles.size else (1.0, 1.0)
-        w = np.geomspace(lo * 1e-6, hi * 1e6, 4000)
+        w = np.union1d(np.geomspace(lo * 1e-6, hi * 1e6, 4000), default_frequencies(control.feedback(L, 1), 200))
     else:
-        w = _checks.frequencies(w, "w")
-    g, k = G(1j * w), K(1j * w)
-    return float(1.0 / np.max(np.sqrt((1 + np.abs(g) ** 2) * (1 + np.abs(k) ** 2)) / np.abs(1 + g * k)))
+        w = _checks.frequencies(w, "w", increasing="sort")
+
+    def sigma(x):
+        g, k = G(1j * x), K(1j * x)
+        return np.sqrt((1 + np.abs(g) ** 2) * (1 + np.abs(k) ** 2)) / np.abs(1 + g * k)
+
+    values = sigma(w)
+    i = int(np.argmax(values))
+    peak = values[i]
+    lo, hi = np.log(w[max(i - 1, 0)]), np.log(w[min(i + 1, w.size - 1)])
+    if hi > lo:
+        res = minimize_scalar(lambda u: -sigma(np.exp(u)), bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
+        peak = max(peak, -res.fun)
+    return float(1.0 / peak)
 
 
 def chordal_distance(P1, P2, w) -> float:

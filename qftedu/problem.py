@@ -7,7 +7,6 @@ from functools import cached_property
 import numpy as np
 
 from . import _checks, bounds
-from .systems import frequency_response
 from .uncertainty import UncertainPlant
 
 __all__ = ["Problem"]
@@ -150,9 +149,6 @@ class Problem:
         return bounds.u_contour(M, plant=self.plant)
 
     def nominal_response(self, w) -> np.ndarray:
-        """P0(jω) at frequencies ``w`` (rad/s); a delay plant's exactly (not its Padé :attr:`nominal`)."""
-        from .uncertainty import DelayPlant
-
-        if isinstance(self.plant, DelayPlant):
-            return self.plant.response(w, {})[:, 0]
-        return frequency_response(self.nominal, w)
+        """P0(jω) at frequencies ``w`` (rad/s), exactly (a delay plant's with its delay, not its Padé
+        :attr:`nominal`): the plant's :meth:`~qftedu.UncertainPlant.nominal_response`."""
+        return self.plant.nominal_response(w)

@@ -428,6 +428,25 @@ class UncertainPlant:
         delay). Its poles are the plant's."""
         return self.tf(**params)
 
+    #: Whether the plants carry a delay e^{−sτ} (:class:`DelayPlant`): their loops are then decided
+    #: by :func:`qftedu.stability.closed_loop_rhp_poles` with the delay, and have no poles to compare.
+    delayed = False
+
+    def delay(self, **params) -> float:
+        """τ (s) of the plant with the given parameters: 0 for a rational plant."""
+        return 0.0
+
+    def loop(self, K, **params):
+        """(K·R, τ): the loop K·P of the plant with the given parameters, as its rational part and its
+        delay (s), for ``qftedu.stability.closed_loop_rhp_poles(*plant.loop(K, ...))``."""
+        return K * self.rational_tf(**params), self.delay(**params)
+
+    def nominal_response(self, w) -> np.ndarray:
+        """P0(jω) of the nominal plant at the frequencies ``w`` (rad/s), exactly."""
+        from .systems import frequency_response
+
+        return frequency_response(self.tf(), w)
+
     def _check_rhp_poles(self):
         """Reject a family whose number of right-half-plane poles changes across the box."""
         try:
@@ -713,10 +732,11 @@ class DelayPlant(UncertainPlant):
         num, den = control.pade(self.delay(**params), self.pade_order)
         return self.rational_tf(**params) * control.tf(num, den)
 
-    def loop(self, K, **params):
-        """(K·R, τ): the loop K·P of the plant with the given parameters as its rational part and
-        its delay (s), for ``qftedu.stability.closed_loop_rhp_poles(*plant.loop(K, ...))``."""
-        return K * self.rational_tf(**params), self.delay(**params)
+    delayed = True
+
+    def nominal_response(self, w) -> np.ndarray:
+        """P0(jω) = R0(jω)·e^{−jωτ0} at the frequencies ``w`` (rad/s), exactly (not its Padé :meth:`tf`)."""
+        return self.response(w, {})[:, 0]
 
     def _nominal_phase(self, w) -> np.ndarray:
         """The nominal's continuous phase (degrees): the rational part's, minus ωτ (exact)."""

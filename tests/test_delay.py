@@ -264,3 +264,25 @@ def test_gain_crossovers_are_where_the_magnitude_is_one(scale, L):
     changes = grid[1:][(sign[1:] != sign[:-1]) & np.isfinite(sign[1:]) & np.isfinite(sign[:-1])]
     for c in changes:      # every sign change on the grid is a reported crossover (within a grid step)
         assert np.min(np.abs(np.log(wc / c))) < 2e-3
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e6, 1e-6])
+def test_every_plant_gives_its_loop_and_nominal_response(scale):
+    """The one interface validate and Problem use: a rational plant's loop is (K·P, 0) and its nominal
+    response P0(jω); a delay plant's is (K·R, τ) and R0(jω)·e^{−jωτ}, exactly (not its Padé tf). Truths:
+    the models evaluated directly at s = jω."""
+    w = np.geomspace(0.01, 100, 37) * scale
+    model = lambda s, k, a: k * a / (s * (s + a / scale) * scale)     # noqa: E731  (time scale s → s·scale)
+    rational = qftedu.UncertainPlant(model, k=(1, 4), a=(1, 3))
+    delayed = qftedu.DelayPlant(model, 0.3 / scale, k=(1, 4), a=(1, 3))
+    K = control.tf([2.0], [1.0])
+    k0, a0 = rational.nominal["k"], rational.nominal["a"]
+    assert not rational.delayed and delayed.delayed
+    L, tau = rational.loop(K, k=4.0)
+    assert tau == 0.0 and np.allclose(L(1j * w), 2 * model(1j * w, 4.0, a0), rtol=1e-9)
+    L, tau = delayed.loop(K, k=4.0)
+    assert tau == 0.3 / scale and np.allclose(L(1j * w), 2 * model(1j * w, 4.0, a0), rtol=1e-9)
+    assert np.allclose(rational.nominal_response(w), model(1j * w, k0, a0), rtol=1e-9)
+    exact = model(1j * w, k0, a0) * np.exp(-1j * w * 0.3 / scale)
+    assert np.allclose(delayed.nominal_response(w), exact, rtol=1e-12)
+    assert np.allclose(qftedu.Problem(delayed, [1.0 * scale], margin=1.3).nominal_response(w), exact, rtol=1e-12)

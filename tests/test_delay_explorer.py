@@ -232,7 +232,8 @@ def test_drawn_loops_are_the_loops_with_the_exact_delay(explorer, tau):
 
 def test_bounds_are_those_of_the_problem_and_do_not_move_with_a_fixed_delay(explorer):
     """A fixed delay is in every plant and in the nominal alike: the bounds on L0 = K·P0 are the same
-    for every τ (only the loop moves); the widget computes them per τ and draws them unchanged."""
+    for every τ (only the loop moves). The widget computes them once; the problem at τ, computed here,
+    has the same bounds, and they are what the widget draws."""
     explorer.delay.value = 0.4
     B = limits.problem(limits.delayed(0.4)).bounds
     assert np.array_equal(explorer.bounds.w, B.w)
@@ -291,19 +292,19 @@ def test_a_revisited_delay_is_drawn_from_the_cache(monkeypatch):
     problem = limits.problem
     monkeypatch.setattr(limits, "problem", lambda *a, **k: (problems.append(1), problem(*a, **k))[1])
     w.delay.value = 0.33
-    assert computed == [0.33] and len(problems) == 1 and w.compute_seconds > 0
-    first = (w.unstable, w.margin_excess_db, w.best_gain, w.problem)
+    assert computed == [0.33] and problems == [] and w.compute_seconds > 0     # (the bounds: once, built)
+    first = (w.unstable, w.margin_excess_db, w.best_gain, w.met.tolist(), w.clearance_db.tolist())
     w.delay.value = 0.2
     w.delay.value = 0.33
-    assert computed == [0.33] and len(problems) == 1 and w.compute_seconds == 0.0
-    assert (w.unstable, w.margin_excess_db, w.best_gain, w.problem) == first
+    assert computed == [0.33] and problems == [] and w.compute_seconds == 0.0
+    assert (w.unstable, w.margin_excess_db, w.best_gain, w.met.tolist(), w.clearance_db.tolist()) == first
     w.delay.value = 0.33 + 1e-15            # a browser's rounding of the same slider position
     assert computed == [0.33]
 
 
 def test_update_times(record_property, capsys):
     """Kernel-side update times (time.perf_counter), with a view on a page (every update drawn and
-    encoded as a frame): a new τ (everything computed: the problem at τ and its bounds, 16 stability
+    encoded as a frame): a new τ (everything computed: the nominal loop against the bounds, 16 stability
     verdicts, the best gain, 4 step responses) and a cached one. Reported, not asserted (speed is
     benchmarks' business) but for the cached update's computing nothing."""
     w = DelayExplorer(tau=0.1)

@@ -102,6 +102,34 @@ def test_nu_gap_guarantee_on_perturbed_plants():
     assert inside > 30
 
 
+def _margin_by_brute_force(G, K):
+    """1/‖·‖∞ over a dense global grid and, around every closed-loop resonance p (roots of the closed
+    loop), 200,001 points across ±30|Re p| of Im p: a peak of width 2|Re p| cannot slip between them."""
+    ws = [np.geomspace(1e-10, 1e10, 200_001)]
+    for p in control.feedback(K * G, 1).poles():
+        if p.imag > 0:
+            ws.append(np.linspace(p.imag - 30 * abs(p.real), p.imag + 30 * abs(p.real), 200_001))
+    w = np.concatenate(ws)
+    w = w[w > 0]
+    g, k = G(1j * w), K(1j * w)
+    return 1 / np.max(np.sqrt((1 + abs(g) ** 2) * (1 + abs(k) ** 2)) / abs(1 + g * k))
+
+
+@pytest.mark.property
+@given(zeta=st.floats(-6, -0.3), w0=st.floats(-6, 6), k=st.floats(0.05, 5), zero=st.floats(0, 4))
+@settings(max_examples=40, deadline=None)
+def test_stability_margin_of_a_lightly_damped_loop(zeta, w0, k, zero):
+    """G = ω0²/(s² + 2ζω0 s + ω0²) · (s + a)/a, K = k > 0 (stable for every draw: the closed loop is
+    s² + (2ζω0 + kω0²/a)s + (1 + k)ω0²), with ζ down to 10⁻⁶, ω0 from 10⁻⁶ to 10⁶ rad/s and a = ω0·10^zero:
+    b equals the brute-force margin. (A coarse grid alone misses a resonance's peak, of relative width
+    about 2ζ, and over-estimates b: by 133 times at ζ = 10⁻⁵.)"""
+    zeta, w0 = 10.0 ** zeta, 10.0 ** w0
+    a = w0 * 10.0 ** zero
+    G = control.tf([w0 ** 2 / a, w0 ** 2], [1, 2 * zeta * w0, w0 ** 2])
+    K = control.tf([k], [1])
+    assert hinf.stability_margin(G, K) == pytest.approx(_margin_by_brute_force(G, K), rel=1e-6)
+
+
 def test_chordal_distance_against_the_formula():
     w = np.geomspace(0.01, 100, 300)
     P1, P2 = 1 / (s + 1), 4 / (s + 2)
@@ -123,6 +151,5 @@ def test_errors_name_the_problem():
     with pytest.raises(ValueError, match="values, one per frequency"):
         hinf.chordal_distance(np.ones(3), 1 / (s + 1), [1.0, 2.0])
     with pytest.raises(ValueError, match="infinite or NaN"):
-        hinf.chordal_distance(1 / s, 1 / (s + 1), [0.0, 1.0]) if False else hinf.chordal_distance(
-            np.array([np.inf, 1.0]), np.ones(2), [0.5, 1.0])
+        hinf.chordal_distance(np.array([np.inf, 1.0]), np.ones(2), [0.5, 1.0])
     assert hinf.stability_margin(1 / (s - 1), control.tf([0.5], [1])) == 0.0     # unstable loop

@@ -179,3 +179,22 @@ def test_a_cdn_site_loads_pyodide_from_its_cdn(tmp_path, monkeypatch):
     assert not (tmp_path / "site" / "static" / "pyodide").exists() and summary["pyodide"] == build_lite.CDN
     names = {w.split("-")[0] for w in summary["wheels"]}
     assert {"qftedu", "control", "ipympl", "anywidget"} <= names and "typing_extensions" not in names
+
+
+def test_resolve_follows_the_extras_asked(tmp_path):
+    """``foo[fast]`` brings what foo's extra ``fast`` needs, also when foo was first asked without it;
+    an extra of a package Pyodide ships cannot be checked, and is refused."""
+    first = _wheel(tmp_path, "qftedu", "0.1.0", ["foo", "bar"])
+    wheels = {"foo": ["speedy; extra == 'fast'", "never; extra == 'other'"], "bar": ["foo[fast]"], "speedy": []}
+    asked = []
+
+    def fetch(name, version, why):
+        asked.append(name)
+        return _wheel(tmp_path, name, version, wheels[name])
+
+    got = build_lite.resolve(first, {}, fetch, _installed({"foo": "1", "bar": "1", "speedy": "1"}))
+    assert sorted(p.name.split("-")[0] for p in got) == ["bar", "foo", "qftedu", "speedy"]
+    assert sorted(asked) == ["bar", "foo", "speedy"]
+    first = _wheel(tmp_path, "qftedu", "0.1.0", ["numpy[typing]"])
+    with pytest.raises(LiteBuildError, match=r"Pyodide ships numpy, but what its extras \['typing'\] need"):
+        build_lite.resolve(first, {"numpy": Version("2.0.2")}, fetch, _installed({}))

@@ -5,8 +5,8 @@ What the site holds (``lite/`` by default):
 
 - ``files/``: the index, every chapter and the released exercises (solutions stubbed, hidden tests
   removed), generated from the repository's notebooks at build time: outputs cleared, the kernel
-  ``python`` (Pyodide's), and a first cell ``%pip install qftedu`` added, which installs the package
-  from the site itself. There is no second copy of a notebook to keep in step.
+  ``python`` (Pyodide's), and a first cell ``%pip install qftedu`` (:data:`INSTALL_CELL`) added,
+  which installs the package from the site itself. There is no second copy of a notebook to keep in step.
 - ``pypi/``: the wheels that first cell installs: ``qftedu`` built from this checkout, and every
   pure-Python dependency of it that Pyodide does not ship (``control``, ``ipympl``, ``anywidget`` …),
   at the versions installed in this environment (the ones the tests ran), downloaded from PyPI by
@@ -79,7 +79,7 @@ SETTINGS = {"@jupyterlab/apputils-extension:notification": {"fetchNews": "false"
             "@jupyterlab/notebook-extension:tracker": {"windowingMode": "none"}}
 #: the kernel the site's notebooks name
 KERNELSPEC = {"name": "python", "display_name": "Python (Pyodide)", "language": "python"}
-INSTALL_CELL = "%pip install qftedu"
+INSTALL_CELL = "# in the browser (JupyterLite): install the course's package, from this site\n%pip install qftedu"
 #: the environment requirement markers are evaluated in: Pyodide 0.27 (CPython 3.12 on Emscripten)
 PYODIDE_ENV = {"python_version": "3.12", "python_full_version": "3.12.7", "sys_platform": "emscripten",
                "platform_system": "Emscripten", "platform_machine": "wasm32", "os_name": "posix",
@@ -149,13 +149,18 @@ def lock_versions(lock: dict) -> dict:
 
 # ------------------------------------------------------------------------------------- wheels
 def wheel_meta(whl: Path) -> tuple[str, Version, list]:
-    """(canonical name, version, requirements for Pyodide without extras) of a wheel."""
+    """(canonical name, version, every requirement (a ``Requirement``, markers not evaluated)) of a wheel."""
     with zipfile.ZipFile(whl) as z:
         name = next(n for n in z.namelist() if n.endswith(".dist-info/METADATA") and n.count("/") == 1)
         msg = email.parser.Parser().parsestr(z.read(name).decode())
-    reqs = [Requirement(r) for r in msg.get_all("Requires-Dist") or []]
-    reqs = [r for r in reqs if r.marker is None or r.marker.evaluate(PYODIDE_ENV)]
-    return canonicalize_name(msg["Name"]), Version(msg["Version"]), reqs
+    return canonicalize_name(msg["Name"]), Version(msg["Version"]), [Requirement(r) for r in msg.get_all("Requires-Dist") or []]
+
+
+def in_pyodide(reqs: list, extras=frozenset()) -> list:
+    """Those of the requirements ``reqs`` that Pyodide installs for their package asked with
+    ``extras``: markers evaluated in :data:`PYODIDE_ENV`, with ``extra`` each of them (or none)."""
+    envs = [{**PYODIDE_ENV, "extra": e} for e in ("", *sorted(extras))]
+    return [r for r in reqs if r.marker is None or any(r.marker.evaluate(env) for env in envs)]
 
 
 def _pip(*args: str) -> None:
@@ -184,25 +189,33 @@ def download_pure(name: str, version: str, dest: Path, why: str) -> Path:
 
 def resolve(first: Path, provided: dict, fetch, installed=metadata.version) -> list[Path]:
     """The wheels a browser needs to install the wheel ``first``: it and, recursively, every
-    requirement (markers evaluated for Pyodide, extras left out) not in ``provided`` ({canonical
+    requirement (:func:`in_pyodide`, with the extras asked of each) not in ``provided`` ({canonical
     name: Version}: what Pyodide and its kernel ship), each at the version ``installed(name)``
     gives (the one tested here), got by ``fetch(name, version, why)`` → the wheel's path (``why``:
     the chain of requirements, for its errors). Every requirement must be met by the version the
     site or ``provided`` has; otherwise :class:`LiteBuildError` names the package and the requirement."""
-    site: dict = {}
+    site: dict = {}                                 # name → (version, wheel)
+    asked: dict = {}                                # name → the extras asked of it
+    first_name = wheel_meta(first)[0]
+    chain = {first_name: first_name}                # name → how the first wheel comes to need it
     todo = [first]
-    chain = {wheel_meta(first)[0]: wheel_meta(first)[0]}     # name → how the first wheel comes to need it
     while todo:
         whl = todo.pop()
         name, version, reqs = wheel_meta(whl)
         site[name] = (version, whl)
-        for req in reqs:
+        for req in in_pyodide(reqs, asked.get(name, frozenset())):
             dep = canonicalize_name(req.name)
             if dep in site or dep in provided:
                 have = site[dep][0] if dep in site else provided[dep]
                 if not req.specifier.contains(have, prereleases=True):
                     where = "this site" if dep in site else "Pyodide or its kernel"
                     raise LiteBuildError(f"{name} {version} requires {req}, but {where} has {dep} {have}")
+                if dep not in site and req.extras:
+                    raise LiteBuildError(f"{name} requires {req}: Pyodide ships {dep}, but what its extras "
+                                         f"{sorted(req.extras)} need cannot be checked here")
+                if dep in site and not set(req.extras) <= asked.get(dep, frozenset()):
+                    asked[dep] = asked.get(dep, frozenset()) | set(req.extras)
+                    todo.append(site[dep][1])          # again, for what the new extras need
                 continue
             try:
                 version_here = installed(req.name)
@@ -210,9 +223,10 @@ def resolve(first: Path, provided: dict, fetch, installed=metadata.version) -> l
                 raise LiteBuildError(f"{name} requires {req}: not installed here, so no tested version to ship") from None
             if not req.specifier.contains(version_here, prereleases=True):
                 raise LiteBuildError(f"{name} requires {req}, but {version_here} is installed here")
-            site[dep] = (Version(version_here), None)
             chain[dep] = f"{chain[name]} → {dep}"
-            todo.append(fetch(req.name, version_here, chain[dep]))
+            asked[dep] = frozenset(req.extras)
+            site[dep] = (Version(version_here), fetch(req.name, version_here, chain[dep]))
+            todo.append(site[dep][1])
     return sorted(w for _, w in site.values())
 
 

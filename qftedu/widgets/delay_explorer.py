@@ -140,20 +140,21 @@ class DelayExplorer(Widget):
         The slider's range 0…tau_max and step (s).
 
     Control: ``delay`` (τ in s). Views: the Nichols chart with the bounds of
-    ``limits.problem(limits.delayed(τ))`` at its design frequencies, the nominal loop K·P0(jω)e^{−jωτ}
-    (thick; exact delay, continuous phase) with its points at the design frequencies (a cross where
+    ``limits.problem(limits.delayed(τ))`` at its design frequencies (the same for every τ, below), the
+    nominal loop K·P0(jω)e^{−jωτ} (thick; exact delay, continuous phase) with its points at the design frequencies (a cross where
     the bound is violated), and the four vertex loops (thin); and the vertex plants' closed-loop step
     responses, simulated with the [8/8] Padé approximant of the delay (the plant's :meth:`~qftedu.DelayPlant.tf`;
     accurate in phase to 0.01° for ωτ ≤ 7.9, ω ≤ 13 rad/s at τ = 0.6 s, above every crossover here).
     Step responses, not |T(jω)|: their update costs 1 ms per plant (:func:`closed_loop_step`), and they
     show the design breaking (growing oscillation) where |T| of an unstable loop means nothing.
 
-    Exact (no Padé): everything else. The bounds of a fixed delay do not change with τ (each plant's
-    ratio to the nominal has no delay in it: only the loop moves, by −ωτ); they are computed for each
-    τ all the same, and drawn again only if they differ.
+    Exact (no Padé): everything else. The bounds of a fixed delay do not change with τ: each plant's
+    ratio to the nominal, P/P0 = R/R0, has no delay in it, and the bounds on L0 = K·P0 are made of
+    that ratio alone; only the loop moves, by −ωτ. So they are computed once, for τ = 0.
 
     Fixed: ``w`` (the drawn loops' frequencies, rad/s), ``w_dense`` (:func:`dense_frequencies`), ``M`` (1.3).
-    State after each update: ``tau`` (s); ``problem`` and ``bounds`` (the problem at τ and its bound set);
+    Fixed too: ``bounds`` (the bound set of ``limits.problem(limits.delayed(0))``, that of every τ).
+    State after each update: ``tau`` (s);
     ``met`` and ``clearance_db`` (the nominal loop against the bounds, per design frequency, dB);
     ``delay_margin`` (s, of the nominal loop K·R0, :func:`qftedu.stability.delay_margin`; 0 if it is
     unstable without delay); ``plants`` (the parameter sets checked for stability: the 4 vertices, then
@@ -218,7 +219,8 @@ class DelayExplorer(Widget):
         self._mag0 = 20 * np.log10(np.abs(_response(self._loop0, self.w)))
         self._phases = [phase_deg(L, self.w) for L in self._loops[:nv]]
         self._mags = [20 * np.log10(np.abs(_response(L, self.w))) for L in self._loops[:nv]]
-        self._K_design = _response(self.K, wd)
+        self._L0_design = _response(self._loop0, wd)
+        self._pade_order = base.pade_order
         self.crossover = self._crossover(1.0)
         self._t = np.linspace(0.0, STEP_SECONDS, STEP_SAMPLES)
 
@@ -226,9 +228,8 @@ class DelayExplorer(Widget):
         ax, axs = axes["nichols"], axes["step"]
         plotting.nichols_chart(ax, phase_range=PHASE_RANGE, mag_range_db=MAG_RANGE, labels=False)
         ax.set_title("Nichols chart: the bounds, the nominal loop (thick) and the vertex loops", fontsize=9)
-        B0 = limits.problem(base).bounds
-        self.bound_lines = B0.plot(ax, lw=1.2, mag_range_db=MAG_RANGE)
-        self._edges = [B0.edges(i, MAG_RANGE) for i in range(len(B0.w))]     # what the bound lines show
+        self.bounds = limits.problem(base).bounds                       # every τ's (see the docstring)
+        self.bound_lines = self.bounds.plot(ax, lw=1.2, mag_range_db=MAG_RANGE)
         # copies of the loops every 360° up to the phase they reach at tau_max (the window is −360°…0°)
         lowest = min(np.min(ph) for ph in [self._phase0, *self._phases]) - np.degrees(self.w[-1] * tau_max)
         shifts = tuple(360.0 * k for k in range(0, int(np.ceil(-lowest / 360.0)) + 1))
@@ -320,19 +321,17 @@ class DelayExplorer(Widget):
 
     def _compute(self, tau: float) -> dict:
         start = time.perf_counter()
-        problem = limits.problem(limits.delayed(tau))
-        B = problem.bounds
-        edges = [B.edges(i, MAG_RANGE) for i in range(len(B.w))]
+        B = self.bounds
         rot = np.exp(-1j * self.w_dense * tau)
         L_dense = self._R_dense * rot[:, None]
         T_db = 20 * np.log10(np.abs(L_dense / (1 + L_dense)))
         i, j = np.unravel_index(int(np.argmax(T_db)), T_db.shape)
-        L0d = self._K_design * problem.nominal_response(self.frequencies)
+        L0d = self._L0_design * np.exp(-1j * self.frequencies * tau)
         lag = np.degrees(self.w * tau)
         stable = np.array([self._stable(k, tau) for k in range(len(self.plants))])
         g = self._best_gain(tau, L_dense)
-        steps = [closed_loop_step(L, tau, problem.plant.pade_order, self._t) for L in self._loops[:self.n_vertices]]
-        out = dict(problem=problem, bounds=B, edges=edges, met=B.satisfied(L0d), clearance_db=B.clearance_db(L0d),
+        steps = [closed_loop_step(L, tau, self._pade_order, self._t) for L in self._loops[:self.n_vertices]]
+        out = dict(met=B.satisfied(L0d), clearance_db=B.clearance_db(L0d),
                    loop=(self._phase0 - lag, self._mag0),
                    vertex_loops=[(ph - lag, mag) for ph, mag in zip(self._phases, self._mags)],
                    stable=stable, margin_excess_db=float(T_db[i, j] - 20 * np.log10(self.M)),
@@ -341,25 +340,12 @@ class DelayExplorer(Widget):
         out["compute_seconds"] = time.perf_counter() - start
         return out
 
-    @staticmethod
-    def _same_edges(a, b) -> bool:
-        return b is not None and all(
-            np.array_equal(x[0], y[0], equal_nan=True)
-            and np.allclose(x[1], y[1], rtol=0, atol=1e-9, equal_nan=True)
-            for pa, pb in zip(a, b) for x, y in zip(pa, pb)) and len(a) == len(b)
-
     def update(self):
         tau = round(float(self.delay.value), 9)
         fresh = tau not in self._cache
         c = self._computed(tau)
         self.tau = tau
         self.compute_seconds = c["compute_seconds"] if fresh else 0.0
-        self.problem, self.bounds = c["problem"], c["bounds"]
-        if not self._same_edges(c["edges"], self._edges):    # (for a fixed delay they never change)
-            for (above, below), k in zip(c["edges"], range(0, len(self.bound_lines), 2)):
-                self.bound_lines[k].set_data(*above)
-                self.bound_lines[k + 1].set_data(*below)
-            self._edges = c["edges"]
         self.loop_line.set_data(*c["loop"])
         for line, (ph, mag) in zip(self.vertex_lines, c["vertex_loops"]):
             line.set_data(ph, mag)

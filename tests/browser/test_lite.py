@@ -61,9 +61,12 @@ class _Counting(build_lite.Handler):
 def lite(tmp_path_factory, playwright):
     """The base URL of the site, built into a temporary folder and served on 127.0.0.1."""
     pyodide = build_lite.find_pyodide()
-    if pyodide is None:
-        pytest.fail(f"no local Pyodide {build_lite.PYODIDE_VERSION} file set (../shared/pyodide-"
-                    f"{build_lite.PYODIDE_VERSION} beside the checkout, or $QFTEDU_PYODIDE): the offline test needs one")
+    if pyodide is None:       # as for Chromium: skipped, unless the run requires the browser tests (CI)
+        msg = (f"no local Pyodide {build_lite.PYODIDE_VERSION} file set (shared/pyodide-{build_lite.PYODIDE_VERSION} "
+               "beside the checkout or a folder above it, or $QFTEDU_PYODIDE): the offline test needs one")
+        if os.environ.get("QFTEDU_REQUIRE_BROWSER", "") not in ("", "0"):
+            pytest.fail(msg + ", and QFTEDU_REQUIRE_BROWSER is set")
+        pytest.skip(msg)
     out = tmp_path_factory.mktemp("lite") / "site"
     summary = build_lite.build(out, pyodide)
     httpd = build_lite.server(out, handler=_Counting)
