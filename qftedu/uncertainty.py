@@ -432,14 +432,11 @@ class UncertainPlant:
     #: by :func:`qftedu.stability.closed_loop_rhp_poles` with the delay, and have no poles to compare.
     delayed = False
 
-    def delay(self, **params) -> float:
-        """τ (s) of the plant with the given parameters: 0 for a rational plant."""
-        return 0.0
-
     def loop(self, K, **params):
         """(K·R, τ): the loop K·P of the plant with the given parameters, as its rational part and its
-        delay (s), for ``qftedu.stability.closed_loop_rhp_poles(*plant.loop(K, ...))``."""
-        return K * self.rational_tf(**params), self.delay(**params)
+        delay (s; 0 here, a :class:`DelayPlant`'s own), for
+        ``qftedu.stability.closed_loop_rhp_poles(*plant.loop(K, ...))``."""
+        return K * self.rational_tf(**params), 0.0
 
     def nominal_response(self, w) -> np.ndarray:
         """P0(jω) of the nominal plant at the frequencies ``w`` (rad/s), exactly."""
@@ -733,6 +730,11 @@ class DelayPlant(UncertainPlant):
         return self.rational_tf(**params) * control.tf(num, den)
 
     delayed = True
+
+    def loop(self, K, **params):
+        """(K·R, τ): the loop K·P of the plant with the given parameters as its rational part and
+        its delay (s), for ``qftedu.stability.closed_loop_rhp_poles(*plant.loop(K, ...))``."""
+        return K * self.rational_tf(**params), self.delay(**params)
 
     def nominal_response(self, w) -> np.ndarray:
         """P0(jω) = R0(jω)·e^{−jωτ0} at the frequencies ``w`` (rad/s), exactly (not its Padé :meth:`tf`)."""
