@@ -122,7 +122,7 @@ def test_stability_margin_of_a_lightly_damped_loop(zeta, w0, k, zero):
     """G = ω0²/(s² + 2ζω0 s + ω0²) · (s + a)/a, K = k > 0 (stable for every draw: the closed loop is
     s² + (2ζω0 + kω0²/a)s + (1 + k)ω0²), with ζ down to 10⁻⁶, ω0 from 10⁻⁶ to 10⁶ rad/s and a = ω0·10^zero:
     b equals the brute-force margin. (A coarse grid alone misses a resonance's peak, of relative width
-    about 2ζ, and over-estimates b: by 133 times at ζ = 10⁻⁵.)"""
+    about 2ζ, and over-estimates b: 134 times its value at ζ = 10⁻⁵.)"""
     zeta, w0 = 10.0 ** zeta, 10.0 ** w0
     a = w0 * 10.0 ** zero
     G = control.tf([w0 ** 2 / a, w0 ** 2], [1, 2 * zeta * w0, w0 ** 2])
